@@ -1,0 +1,254 @@
+"""The suite's base pythonfmu slave: units, parameter sets, clean model descriptions.
+
+pythonfmu 0.7 writes a model description that ``fmpy validate`` rejects (outputs missing from
+``InitialUnknowns``) and cannot declare units. :class:`SuiteSlave` fixes both at the source: its
+``to_xml`` adds ``UnitDefinitions``, the ``unit``/``displayUnit`` attributes and
+``InitialUnknowns``, in the element order of the FMI 2.0 schema.
+
+A wrapper subclass declares its interface with :meth:`SuiteSlave.add_parameters` (one FMI
+parameter per leaf of a :class:`~fmus.numerics.parameters.ParamSet`, start values from its
+defaults) and :meth:`SuiteSlave.add_variable`, keeps every value in plain dictionaries, and
+implements :meth:`SuiteSlave.setup` and :meth:`SuiteSlave.advance` over the numerics. The base
+turns the numerics' errors into FMI statuses with a logged message; no equation lives here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from ..numerics.errors import InputError, ParameterError
+from ..numerics.parameters import ParamSet, from_flat, specs
+from .units import UNITS, unit_definitions
+
+__all__ = ["SuiteSlave", "UnitReal", "Var"]
+
+_CAUSALITY = {c.name: c for c in Fmi2Causality}
+
+# FMI 2.0 modelDescription child order (fmi2ModelDescription.xsd).
+_ORDER = (
+    "ModelExchange",
+    "CoSimulation",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+)
+
+
+class UnitReal(Real):
+    """pythonfmu's ``Real`` with ``unit`` and ``displayUnit`` attributes."""
+
+    def __init__(
+        self, name: str, unit: str | None = None, display_unit: str | None = None, **kwargs: Any
+    ) -> None:
+        super().__init__(name, **kwargs)
+        if unit is not None and unit not in UNITS:
+            raise KeyError(f"{name}: unit {unit!r} is not in fmus.fmi.units.UNITS")
+        self.unit = unit
+        self.display_unit = display_unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        real = node.find("Real")
+        assert real is not None
+        if self.unit is not None:
+            real.set("unit", self.unit)
+            if self.display_unit is not None:
+                real.set("displayUnit", self.display_unit)
+        return node
+
+
+class Var:
+    """One interface variable of a wrapper: name, type, causality, unit, description."""
+
+    __slots__ = ("causality", "description", "kind", "name", "start", "unit")
+
+    def __init__(
+        self,
+        name: str,
+        kind: type,
+        causality: str,
+        description: str,
+        unit: str | None = None,
+        start: float | bool = 0.0,
+    ) -> None:
+        self.name, self.kind, self.causality = name, kind, causality
+        self.description, self.unit, self.start = description, unit, start
+
+
+class SuiteSlave(Fmi2Slave):
+    """Base class of every FMU of the suite.
+
+    Subclasses set ``modelName`` (via the class name), ``description`` and call, in
+    ``__init__``, :meth:`add_parameters` and :meth:`add_variable`. Values live in
+    ``self.values`` (name → value); the numerics never see the FMI layer.
+    """
+
+    author = "Vereniki co-simulation suite"
+    license = "MIT"
+    version = "0.1.0"
+    description: ClassVar[str] = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.values: dict[str, Any] = {}
+        self._real_units: dict[str, str] = {}
+        self._param_sets: list[tuple[str, type[ParamSet]]] = []
+        self._failed = False
+
+    # ------------------------------------------------------------ declaration
+
+    def add_parameters(self, cls: type[ParamSet], prefix: str = "") -> None:
+        """Declare one FMI parameter per leaf of ``cls``, start value = its default."""
+        self._param_sets.append((prefix, cls))
+        for spec in specs(cls):
+            name = prefix + spec.name
+            variability = Fmi2Variability.tunable if spec.tunable else Fmi2Variability.fixed
+            desc = spec.doc + (f" ({spec.allowed()})" if spec.kind is not bool else "")
+            self._register(
+                name,
+                spec.kind,
+                Fmi2Causality.parameter,
+                desc,
+                spec.default,
+                spec.unit,
+                spec.display_unit,
+                variability,
+            )
+
+    def add_variable(self, var: Var) -> None:
+        """Declare an input (with start), an output (calculated at initialization) or a local."""
+        causality = _CAUSALITY[var.causality]
+        variability = None if var.kind is float else Fmi2Variability.discrete
+        self._register(
+            var.name, var.kind, causality, var.description, var.start, var.unit, None, variability
+        )
+
+    def _register(
+        self,
+        name: str,
+        kind: type,
+        causality: Fmi2Causality,
+        description: str,
+        start: Any,
+        unit: str | None,
+        display_unit: str | None,
+        variability: Fmi2Variability | None,
+    ) -> None:
+        self.values[name] = kind(start)
+        # Outputs are calculated at initialization (FMI default): no start, listed in
+        # InitialUnknowns. Inputs and parameters carry their start value.
+        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
+        common: dict[str, Any] = {
+            "causality": causality,
+            "description": description,
+            "variability": variability,
+            "initial": initial,
+            "getter": lambda n=name: self.values[n],
+            "setter": lambda v, n=name: self.values.__setitem__(n, v),
+        }
+        if kind is float:
+            var: Any = UnitReal(name, unit=unit, display_unit=display_unit, **common)
+        elif kind is int:
+            var = Integer(name, **common)
+        elif kind is bool:
+            var = Boolean(name, **common)
+        else:
+            raise TypeError(f"{name}: unsupported type {kind}")
+        self.register_variable(var, nested=False)
+
+    # ------------------------------------------------------------ model description
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's model description, with units and InitialUnknowns, schema-ordered."""
+        root = super().to_xml(model_options or {})
+        units = {v.unit for v in self.vars.values() if isinstance(v, UnitReal) and v.unit}
+        if units:
+            root.append(unit_definitions(units))
+        outputs = [
+            i + 1 for i, v in enumerate(self.vars.values()) if v.causality == Fmi2Causality.output
+        ]
+        structure = root.find("ModelStructure")
+        assert structure is not None
+        if outputs:
+            initial = SubElement(structure, "InitialUnknowns")
+            for index in outputs:
+                SubElement(initial, "Unknown", {"index": str(index)})
+        children = sorted(root, key=lambda e: _ORDER.index(e.tag))
+        for child in list(root):
+            root.remove(child)
+        root.extend(children)
+        return root
+
+    # ------------------------------------------------------------ run time
+
+    def parameters(self, cls: type[ParamSet], prefix: str = "") -> Any:
+        """The validated parameter set of ``cls`` from the current parameter values."""
+        names = [prefix + s.name for s in specs(cls)]
+        return from_flat(cls, {n[len(prefix) :]: self.values[n] for n in names})
+
+    def publish(self, values: Mapping[str, Any]) -> None:
+        """Set output values by name."""
+        self.values.update(values)
+
+    def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
+        """Current values of ``names`` (inputs, typically)."""
+        return [self.values[n] for n in names]
+
+    def setup(self, start_time: float) -> None:
+        """Build the model from the parameters; called at exit of initialization mode."""
+        raise NotImplementedError
+
+    def advance(self, current_time: float, step_size: float) -> None:
+        """One communication step; called by :meth:`do_step`."""
+        raise NotImplementedError
+
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
+        self._start_time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.setup(getattr(self, "_start_time", 0.0))
+        except ParameterError as err:
+            self._failed = True
+            for problem in err.problems:
+                self.log(f"{self.instance_name}: invalid parameter {problem}", Fmi2Status.error)
+            raise
+        except InputError as err:
+            self._failed = True
+            self.log(f"{self.instance_name}: {err}", Fmi2Status.error)
+            raise
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failed:
+            self.log(
+                f"{self.instance_name}: not initialised (invalid parameters)", Fmi2Status.error
+            )
+            return False
+        if not (math.isfinite(current_time) and math.isfinite(step_size) and step_size >= 0.0):
+            self.log(
+                f"{self.instance_name}: bad step t = {current_time}, h = {step_size}",
+                Fmi2Status.error,
+            )
+            return False
+        try:
+            self.advance(current_time, step_size)
+        except InputError as err:
+            # The state is left as it was; the step is refused (fmi2Discard).
+            self.log(
+                f"{self.instance_name}: step at t = {current_time:g} s refused: {err}",
+                Fmi2Status.error,
+            )
+            return False
+        return True

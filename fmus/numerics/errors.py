@@ -1,0 +1,36 @@
+"""Errors of the numerics: each subclasses a builtin, each carries every problem found."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["InputError", "ParameterError", "Problem"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One bad value: which name, what it was, what is allowed."""
+
+    name: str
+    value: object
+    allowed: str
+
+    def __str__(self) -> str:
+        return f"{self.name} = {self.value!r}: {self.allowed}"
+
+
+class ParameterError(ValueError):
+    """Parameters out of their physical range; lists every problem at once."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = list(problems)
+        lines = "\n".join(f"  - {p}" for p in self.problems)
+        super().__init__(f"{len(self.problems)} invalid parameter(s):\n{lines}")
+
+
+class InputError(ValueError):
+    """A non-finite input at a step; the state it was given is left as it was."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = list(problems)
+        super().__init__("non-finite input: " + "; ".join(str(p) for p in self.problems))

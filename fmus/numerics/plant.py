@@ -1,0 +1,628 @@
+"""The plant: platform Vereniki, its three jets and its sea (``shared/spec/platform.md``).
+
+Pure functions over an explicit, immutable state:
+
+- :func:`initial_state` draws the realisation (gust phases, first sensor noise) from the given
+  generator and returns the state at t0;
+- :func:`step` integrates from ``state.t`` to ``t_end`` under constant jet commands, with RK4
+  sub-steps no longer than ``max_step``, splitting at every sampling instant of the
+  environment and the sensors, at jet failures and at the GNSS dropout, so that draws happen
+  on their own clocks and never inside an RK4 stage;
+- :func:`outputs` reads everything an FMU publishes from a state.
+
+Equations of motion (paper eqs. 1, 5): η̇ = R(ψ)ν, M ν̇ = q(ν, ν_c) + q_dist + τ_c + c(ν).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
+from .errors import InputError, Problem
+from .geometry import column_positions, control_matrix, tau_from_jets
+from .hydrodynamics import coriolis, mass_diagonal, morison_drag
+from .jets import angle_rate, thrust_rate, wrap_array
+from .kinematics import wrap_angle
+from .parameters import JETS, ParamSet, group, param, per_jet
+from .sensors import draw_noise
+
+__all__ = [
+    "CurrentParams",
+    "InitialPose",
+    "NoiseParams",
+    "PlantModel",
+    "PlantOutputs",
+    "PlantParams",
+    "PlantState",
+    "WavesParams",
+    "WindParams",
+    "initial_state",
+    "outputs",
+    "step",
+]
+
+_DEG = math.pi / 180.0
+_EPS_T = 1e-9  # [s] two instants closer than this are one instant (times are t0 + k·h)
+
+
+# ---------------------------------------------------------------- parameters
+
+
+@dataclass(frozen=True)
+class InitialPose(ParamSet):
+    """Initial pose in {I} and body velocity; defaults are the paper's start (section V)."""
+
+    x: float = param(-20.0, unit="m", doc="initial north position x of G in {I}")
+    y: float = param(-20.0, unit="m", doc="initial east position y of G in {I}")
+    psi: float = param(-20.0 * _DEG, unit="rad", display_unit="deg", doc="initial heading ψ")
+    u: float = param(0.1, unit="m/s", doc="initial surge velocity u in {B}")
+    v: float = param(-0.1, unit="m/s", doc="initial sway velocity v in {B}")
+    r: float = param(-0.01, unit="rad/s", doc="initial yaw rate r")
+
+
+@dataclass(frozen=True)
+class WindParams(ParamSet):
+    """Wind: mean speed toward a direction plus Harris gusts; load from the relative wind."""
+
+    speed: float = param(7.0, unit="m/s", ge=0.0, doc="mean wind speed U (Beaufort 4)")
+    direction: float = param(
+        30.0 * _DEG,
+        unit="rad",
+        display_unit="deg",
+        doc="direction the wind blows toward, in {I} from x",
+    )
+    gusts: bool = param(True, doc="add Harris-spectrum gusts to the mean speed")
+    kappa: float = param(0.0026, ge=0.0, doc="Harris surface drag coefficient κ")
+    harris_length: float = param(1800.0, unit="m", gt=0.0, doc="Harris length scale L")
+    f_min: float = param(0.002, unit="Hz", gt=0.0, doc="lowest gust frequency sampled")
+    f_max: float = param(0.5, unit="Hz", gt=0.0, doc="highest gust frequency sampled")
+    components: int = param(64, ge=1, le=10000, doc="number of cosines in the gust sum")
+    air_density: float = param(1.224, unit="kg/m3", gt=0.0, doc="air density ρ_a")
+    C_w: float = param(1.0, ge=0.0, doc="wind force coefficient C_w")
+    area: float = param(164.0, unit="m2", ge=0.0, doc="projected wind area A_w")
+    C_N: float = param(0.05, ge=0.0, doc="wind yaw-moment coefficient C_N")
+    moment_arm: float = param(45.0, unit="m", ge=0.0, doc="wind yaw-moment length L_w")
+
+
+@dataclass(frozen=True)
+class CurrentParams(ParamSet):
+    """Current: first-order Gauss–Markov speed toward a fixed direction, clipped."""
+
+    speed: float = param(0.30, unit="m/s", ge=0.0, doc="mean current speed")
+    direction: float = param(
+        120.0 * _DEG,
+        unit="rad",
+        display_unit="deg",
+        doc="direction the current flows toward, in {I} from x",
+    )
+    time_constant: float = param(300.0, unit="s", gt=0.0, doc="Gauss–Markov time constant")
+    std: float = param(0.05, unit="m/s", ge=0.0, doc="stationary standard deviation of the speed")
+    max: float = param(0.514, unit="m/s", ge=0.0, doc="upper clip of the speed (1 knot)")
+
+
+@dataclass(frozen=True)
+class WavesParams(ParamSet):
+    """Waves: slowly varying drift force (always) and first-order wave motion (option)."""
+
+    direction: float = param(
+        60.0 * _DEG,
+        unit="rad",
+        display_unit="deg",
+        doc="direction the waves travel toward, in {I} from x",
+    )
+    drift_mean: float = param(2000.0, unit="N", ge=0.0, doc="mean wave-drift force")
+    drift_std: float = param(1000.0, unit="N", ge=0.0, doc="stationary std of the drift force")
+    drift_time_constant: float = param(
+        100.0, unit="s", gt=0.0, doc="Gauss–Markov time constant of the drift force"
+    )
+    drift_max: float = param(6000.0, unit="N", ge=0.0, doc="upper clip of the drift force")
+    first_order: bool = param(False, doc="add Fossen's first-order wave motion to the pose")
+    peak_period: float = param(5.6, unit="s", gt=0.0, doc="JONSWAP peak period T_p (H_s 1.2 m)")
+    damping: float = param(0.1, gt=0.0, doc="relative damping λ of the wave model")
+    motion_amplitude: float = param(
+        0.4, unit="m", ge=0.0, doc="significant (2σ) wave-frequency motion along the waves"
+    )
+    yaw_amplitude: float = param(
+        0.5 * _DEG,
+        unit="rad",
+        ge=0.0,
+        display_unit="deg",
+        doc="significant (2σ) wave-frequency yaw motion",
+    )
+
+
+@dataclass(frozen=True)
+class NoiseParams(ParamSet):
+    """Sensor noise (the paper's ±1 m, ±1°; velocity sensors are not in the paper)."""
+
+    position: float = param(1.0, unit="m", ge=0.0, doc="GNSS position noise bound (uniform ±)")
+    heading: float = param(
+        1.0 * _DEG, unit="rad", ge=0.0, display_unit="deg", doc="heading noise bound (uniform ±)"
+    )
+    velocity: float = param(0.05, unit="m/s", ge=0.0, doc="std of the Doppler u, v noise")
+    yaw_rate: float = param(
+        0.1 * _DEG, unit="rad/s", ge=0.0, display_unit="deg/s", doc="std of the gyro r noise"
+    )
+
+
+@dataclass(frozen=True)
+class DropoutParams(ParamSet):
+    """GNSS dropout: position outputs hold their last value over [start, start + duration)."""
+
+    start: float = param(-1.0, unit="s", doc="time the GNSS position is lost (with duration > 0)")
+    duration: float = param(0.0, unit="s", ge=0.0, doc="length of the dropout (0 = none)")
+
+
+@dataclass(frozen=True)
+class PlantParams(ParamSet):
+    """Every number of the plant (``platform.md``); defaults reproduce the paper's setting."""
+
+    _root: ClassVar[bool] = True
+
+    initial: InitialPose = group(InitialPose, "initial state")
+    seed: int = param(1, ge=0, le=2**31 - 1, doc="seed of the one generator behind every draw")
+    mass: float = param(425_000.0, unit="kg", gt=0.0, doc="platform mass m")
+    added_mass: float = param(
+        0.8 * 425_000.0 / 3.0,
+        unit="kg",
+        ge=0.0,
+        doc="added mass of one column, C_a ρ V_col (C_a 0.8, V_col m/3ρ)",
+    )
+    inertia_zz: float = param(1.49e8, unit="kg.m2", gt=0.0, doc="yaw moment of inertia I_zz")
+    d_AG: float = param(27.64, unit="m", gt=0.0, doc="distance from G to column A")
+    d_DG: float = param(13.82, unit="m", gt=0.0, doc="distance from G to D, the BC midpoint")
+    d_DC: float = param(17.50, unit="m", gt=0.0, doc="distance from D to columns B and C")
+    drag: float = param(
+        11_316.0, unit="N.s2/m2", ge=0.0, doc="Morison drag constant k_d = ½ρ C_d A_p of one column"
+    )
+    coriolis: bool = param(True, doc="include the Coriolis load c(ν) (the paper neglects it)")
+    water_density: float = param(1025.0, unit="kg/m3", gt=0.0, doc="sea-water density ρ")
+    nozzle_area: float = param(
+        math.pi * 0.35**2, unit="m2", gt=0.0, doc="jet nozzle area A_n, for the propulsion energy"
+    )
+    tau_thrust: float = param(1.0, unit="s", gt=0.0, doc="jet thrust time constant τ_J")
+    tau_angle: float = param(1.25, unit="s", gt=0.0, doc="jet angle time constant τ_φ")
+    thrust_max: float = param(20_000.0, unit="N", gt=0.0, doc="jet thrust limit J_max")
+    angle_rate_max: float = param(
+        0.84, unit="rad/s", gt=0.0, display_unit="deg/s", doc="jet angle-rate limit"
+    )
+    jet_thrust0: tuple[float, float, float] = per_jet(
+        0.0, unit="N", ge=0.0, doc="initial jet thrust"
+    )
+    jet_angle0: tuple[float, float, float] = per_jet(
+        0.0, unit="rad", display_unit="deg", doc="initial jet angle"
+    )
+    jet_fail_time: tuple[float, float, float] = per_jet(
+        -1.0, unit="s", doc="time the jet fails, its thrust decaying to 0 (negative = never)"
+    )
+    wind: WindParams = group(WindParams, "wind")
+    current: CurrentParams = group(CurrentParams, "current")
+    waves: WavesParams = group(WavesParams, "waves")
+    noise: NoiseParams = group(NoiseParams, "sensor noise")
+    gnss_dropout: DropoutParams = group(DropoutParams, "GNSS dropout")
+    sensor_period: float = param(0.1, unit="s", gt=0.0, doc="sampling period of the sensor noise")
+    environment_period: float = param(
+        0.1, unit="s", gt=0.0, doc="sampling period of the current, drift and wave noise"
+    )
+    max_step: float = param(0.05, unit="s", gt=0.0, doc="longest internal RK4 step")
+
+    def _cross_checks(self) -> list[Problem]:
+        problems = []
+        for jet, j0 in zip(JETS, self.jet_thrust0, strict=True):
+            if j0 > self.thrust_max:
+                problems.append(
+                    Problem(
+                        f"jet_thrust0.{jet}", j0, f"must be <= thrust_max = {self.thrust_max:g}"
+                    )
+                )
+        if self.wind.f_max <= self.wind.f_min:
+            problems.append(
+                Problem(
+                    "wind.f_max", self.wind.f_max, f"must be > wind.f_min = {self.wind.f_min:g}"
+                )
+            )
+        limit = min(self.tau_thrust, self.tau_angle)
+        if self.max_step > limit:
+            problems.append(
+                Problem(
+                    "max_step",
+                    self.max_step,
+                    f"must be <= min(tau_thrust, tau_angle) = {limit:g} (RK4 stability)",
+                )
+            )
+        return problems
+
+
+# ---------------------------------------------------------------- model and state
+
+# Layout of the integrated state vector.
+_ETA, _NU, _J, _PHI, _E, _XI = (
+    slice(0, 3),
+    slice(3, 6),
+    slice(6, 9),
+    slice(9, 12),
+    slice(12, 15),
+    slice(15, 19),
+)
+_N_STATE = 19
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """Constants derived once from :class:`PlantParams` (M, B, column positions, wave gains)."""
+
+    params: PlantParams
+    m11: float
+    m33: float
+    positions: NDArray[np.float64]
+    B: NDArray[np.float64]
+    waves: WaveMotionModel
+    fail_time: NDArray[np.float64]
+
+    @classmethod
+    def from_params(cls, params: PlantParams) -> PlantModel:
+        """Derive the model constants; ``params`` was validated on construction."""
+        positions = column_positions(params.d_AG, params.d_DG, params.d_DC)
+        m11, m33 = mass_diagonal(params.mass, params.added_mass, params.inertia_zz, positions)
+        w = params.waves
+        waves = WaveMotionModel.from_amplitudes(
+            w.peak_period, w.damping, (w.motion_amplitude, w.yaw_amplitude)
+        )
+        return cls(
+            params=params,
+            m11=m11,
+            m33=m33,
+            positions=positions,
+            B=control_matrix(params.d_AG, params.d_DG, params.d_DC),
+            waves=waves,
+            fail_time=np.array(params.jet_fail_time),
+        )
+
+    def jets_failed(self, t: float) -> NDArray[np.bool_]:
+        """Which jets have failed by time ``t``."""
+        return (self.fail_time >= 0.0) & (t >= self.fail_time - _EPS_T)
+
+    def gnss_lost(self, t: float) -> bool:
+        """Whether ``t`` lies in the GNSS dropout [start, start + duration)."""
+        d = self.params.gnss_dropout
+        return d.duration > 0.0 and d.start - _EPS_T <= t < d.start + d.duration - _EPS_T
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """Everything that evolves; never changed in place.
+
+    ``x`` stacks η (3), ν (3), J (3), φ (3), the energy integrals (3) and the wave-motion state
+    (4). The environment values and sensor noise are held between their samples, taken at
+    t0 + k·period with the integer counters ``k_env`` and ``k_sensor``.
+    """
+
+    t: float
+    t0: float
+    x: NDArray[np.float64]
+    gusts: GustField
+    current_speed: float
+    drift_force: float
+    wave_noise: NDArray[np.float64]
+    noise: NDArray[np.float64]
+    k_env: int
+    k_sensor: int
+    held_xy: NDArray[np.float64] | None = None
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """What the plant FMU publishes (``interfaces.md``); arrays in (A, B, C) or (x, y, ψ) order."""
+
+    pose: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    pose_meas: NDArray[np.float64]
+    velocity_meas: NDArray[np.float64]
+    gnss_ok: bool
+    jet_thrust: NDArray[np.float64]
+    jet_angle: NDArray[np.float64]
+    jet_ok: NDArray[np.bool_]
+    tau_c: NDArray[np.float64]
+    tau_env: NDArray[np.float64]
+    energy: NDArray[np.float64]  # thrust_squared [N²·s], thrust_impulse [N·s], propulsion [J]
+
+
+# ---------------------------------------------------------------- dynamics
+
+
+def _env_load(
+    model: PlantModel,
+    state_env: tuple[float, float],
+    t: float,
+    x: NDArray[np.float64],
+    gusts: GustField,
+) -> NDArray[np.float64]:
+    """Wind + wave-drift load in {B} at time t [N, N, N·m] (q_dist)."""
+    p = model.params
+    psi, u, v = x[2], x[3], x[4]
+    speed = p.wind.speed + (gusts(t) if p.wind.gusts else 0.0)
+    load = wind_load(
+        speed,
+        p.wind.direction,
+        psi,
+        u,
+        v,
+        p.wind.air_density,
+        p.wind.C_w,
+        p.wind.area,
+        p.wind.C_N,
+        p.wind.moment_arm,
+    )
+    drift = state_env[1]
+    ang = p.waves.direction - psi
+    load[0] += drift * math.cos(ang)
+    load[1] += drift * math.sin(ang)
+    return load
+
+
+def _derivative(
+    model: PlantModel,
+    t: float,
+    x: NDArray[np.float64],
+    thrust_cmd: NDArray[np.float64],
+    angle_cmd: NDArray[np.float64],
+    env: tuple[float, float],
+    gusts: GustField,
+    wave_noise: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    p = model.params
+    psi = x[2]
+    nu = x[_NU]
+    thrust, angle = x[_J], x[_PHI]
+    c, s = math.cos(psi), math.sin(psi)
+    dx = np.empty(_N_STATE)
+    dx[0] = c * nu[0] - s * nu[1]
+    dx[1] = s * nu[0] + c * nu[1]
+    dx[2] = nu[2]
+    ang_c = p.current.direction - psi
+    current_b = np.array([env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)])
+    load = morison_drag(p.drag, model.positions, nu, current_b)
+    load += _env_load(model, env, t, x, gusts)
+    load += tau_from_jets(model.B, thrust, angle)
+    if p.coriolis:
+        load += coriolis(model.m11, nu)
+    dx[3] = load[0] / model.m11
+    dx[4] = load[1] / model.m11
+    dx[5] = load[2] / model.m33
+    dx[_J] = thrust_rate(thrust, thrust_cmd, p.thrust_max, p.tau_thrust)
+    dx[_PHI] = angle_rate(angle, angle_cmd, p.tau_angle, p.angle_rate_max)
+    jp = np.maximum(thrust, 0.0)
+    dx[12] = float(jp @ jp)
+    dx[13] = float(jp.sum())
+    dx[14] = float(np.sum(jp**1.5)) / math.sqrt(2.0 * p.water_density * p.nozzle_area)
+    if p.waves.first_order:
+        dx[_XI] = model.waves.derivative(x[_XI], wave_noise)
+    else:
+        dx[_XI] = 0.0
+    return dx
+
+
+def _rk4(
+    model: PlantModel,
+    state: PlantState,
+    t0: float,
+    t1: float,
+    thrust_cmd: NDArray[np.float64],
+    angle_cmd: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Integrate ``state.x`` over [t0, t1] with equal RK4 steps no longer than ``max_step``."""
+    n = max(1, math.ceil((t1 - t0) / model.params.max_step - 1e-9))
+    h = (t1 - t0) / n
+    env = (state.current_speed, state.drift_force)
+    failed = model.jets_failed(t0)
+    cmd = np.where(failed, 0.0, thrust_cmd)
+    x = state.x
+    args = (cmd, angle_cmd, env, state.gusts, state.wave_noise)
+    for i in range(n):
+        t = t0 + i * h
+        k1 = _derivative(model, t, x, *args)
+        k2 = _derivative(model, t + h / 2, x + (h / 2) * k1, *args)
+        k3 = _derivative(model, t + h / 2, x + (h / 2) * k2, *args)
+        k4 = _derivative(model, t + h, x + h * k3, *args)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+# ---------------------------------------------------------------- events
+
+
+def _env_sample(model: PlantModel, state: PlantState, rng: np.random.Generator) -> PlantState:
+    p = model.params
+    dt = p.environment_period
+    current = gauss_markov_step(
+        state.current_speed,
+        p.current.speed,
+        p.current.std,
+        p.current.time_constant,
+        dt,
+        rng,
+        0.0,
+        p.current.max,
+    )
+    drift = gauss_markov_step(
+        state.drift_force,
+        p.waves.drift_mean,
+        p.waves.drift_std,
+        p.waves.drift_time_constant,
+        dt,
+        rng,
+        0.0,
+        p.waves.drift_max,
+    )
+    wave_noise = state.wave_noise
+    if p.waves.first_order:
+        wave_noise = rng.standard_normal(2) / math.sqrt(dt)
+    return replace(
+        state,
+        current_speed=current,
+        drift_force=drift,
+        wave_noise=wave_noise,
+        k_env=state.k_env + 1,
+    )
+
+
+def _sensor_sample(model: PlantModel, state: PlantState, rng: np.random.Generator) -> PlantState:
+    n = model.params.noise
+    noise = draw_noise(n.position, n.heading, n.velocity, n.yaw_rate, rng)
+    return replace(state, noise=noise, k_sensor=state.k_sensor + 1)
+
+
+def _measured_xy(model: PlantModel, state: PlantState) -> NDArray[np.float64]:
+    return _pose(model, state.x)[:2] + state.noise[:2]
+
+
+def _pose(model: PlantModel, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pose in {I}, with the first-order wave motion when it is on (heading unwrapped)."""
+    pose = x[_ETA].copy()
+    if model.params.waves.first_order:
+        beta = model.params.waves.direction
+        pose[0] += math.cos(beta) * x[16]
+        pose[1] += math.sin(beta) * x[16]
+        pose[2] += x[18]
+    return pose
+
+
+def _next_times(model: PlantModel, state: PlantState) -> list[float]:
+    p = model.params
+    times = [
+        state.t0 + state.k_env * p.environment_period,
+        state.t0 + state.k_sensor * p.sensor_period,
+    ]
+    times += [float(tf) for tf in model.fail_time if tf >= 0.0 and tf > state.t + _EPS_T]
+    d = p.gnss_dropout
+    if d.duration > 0.0:
+        times += [te for te in (d.start, d.start + d.duration) if te > state.t + _EPS_T]
+    return times
+
+
+def _process_events(model: PlantModel, state: PlantState, rng: np.random.Generator) -> PlantState:
+    """Take every sample due at ``state.t``: environment first, then sensors, then GNSS."""
+    p = model.params
+    t = state.t
+    if abs(state.t0 + state.k_env * p.environment_period - t) <= _EPS_T:
+        state = _env_sample(model, state, rng)
+    if abs(state.t0 + state.k_sensor * p.sensor_period - t) <= _EPS_T:
+        state = _sensor_sample(model, state, rng)
+    lost = model.gnss_lost(t)
+    if lost and state.held_xy is None:
+        state = replace(state, held_xy=_measured_xy(model, state))
+    elif not lost and state.held_xy is not None:
+        state = replace(state, held_xy=None)
+    return state
+
+
+# ---------------------------------------------------------------- public API
+
+
+def initial_state(model: PlantModel, t0: float, rng: np.random.Generator) -> PlantState:
+    """The state at ``t0``: the paper's start by default, the environment at its means.
+
+    Draws, in this order, the gust phases (``wind.components`` uniforms) and the first sensor
+    noise sample (taken at t0).
+    """
+    p = model.params
+    w = p.wind
+    gusts = GustField.draw(w.speed, w.kappa, w.harris_length, w.f_min, w.f_max, w.components, rng)
+    x = np.zeros(_N_STATE)
+    i = p.initial
+    x[_ETA] = (i.x, i.y, i.psi)
+    x[_NU] = (i.u, i.v, i.r)
+    x[_J] = p.jet_thrust0
+    x[_PHI] = wrap_array(np.array(p.jet_angle0))
+    state = PlantState(
+        t=t0,
+        t0=t0,
+        x=x,
+        gusts=gusts,
+        current_speed=p.current.speed,
+        drift_force=p.waves.drift_mean,
+        wave_noise=np.zeros(2),
+        noise=np.zeros(6),
+        k_env=1,
+        k_sensor=0,
+    )
+    return _process_events(model, state, rng)
+
+
+def check_commands(thrust_cmd: NDArray[np.float64], angle_cmd: NDArray[np.float64]) -> None:
+    """Raise :class:`InputError` naming every non-finite command.
+
+    Commands beyond the limits are not errors: the jets saturate them.
+    """
+    problems = [
+        Problem(f"{name}.{jet}", float(v), "must be finite")
+        for name, values in (("jet_thrust_cmd", thrust_cmd), ("jet_angle_cmd", angle_cmd))
+        for jet, v in zip(JETS, values, strict=True)
+        if not math.isfinite(v)
+    ]
+    if problems:
+        raise InputError(problems)
+
+
+def step(
+    model: PlantModel,
+    state: PlantState,
+    thrust_cmd: NDArray[np.float64],
+    angle_cmd: NDArray[np.float64],
+    t_end: float,
+    rng: np.random.Generator,
+) -> PlantState:
+    """Advance ``state`` to ``t_end`` under constant commands (thrust [N], angle [rad], shape (3,)).
+
+    Raises
+    ------
+    InputError
+        If a command is not finite (the given state is untouched: it is never mutated).
+    ValueError
+        If ``t_end`` is before ``state.t``.
+    """
+    check_commands(thrust_cmd, angle_cmd)
+    if t_end < state.t - _EPS_T:
+        raise ValueError(f"t_end = {t_end} is before the state's time {state.t}")
+    thrust_cmd = np.array(thrust_cmd, dtype=float)
+    angle_cmd = np.array(angle_cmd, dtype=float)
+    while state.t < t_end - _EPS_T:
+        t_next = min([t_end, *(te for te in _next_times(model, state) if te > state.t + _EPS_T)])
+        if abs(t_next - t_end) <= _EPS_T:
+            t_next = t_end
+        x = _rk4(model, state, state.t, t_next, thrust_cmd, angle_cmd)
+        x[_PHI] = wrap_array(x[_PHI])
+        state = _process_events(model, replace(state, t=t_next, x=x), rng)
+    return state
+
+
+def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
+    """Everything the plant publishes at ``state.t``."""
+    x = state.x
+    pose = _pose(model, x)
+    meas = pose + state.noise[:3]
+    gnss_ok = state.held_xy is None
+    if state.held_xy is not None:
+        meas[:2] = state.held_xy
+    pose[2] = wrap_angle(pose[2])
+    meas[2] = wrap_angle(meas[2])
+    velocity = x[_NU].copy()
+    env = (state.current_speed, state.drift_force)
+    return PlantOutputs(
+        pose=pose,
+        velocity=velocity,
+        pose_meas=meas,
+        velocity_meas=velocity + state.noise[3:],
+        gnss_ok=gnss_ok,
+        jet_thrust=x[_J].copy(),
+        jet_angle=x[_PHI].copy(),
+        jet_ok=~model.jets_failed(state.t),
+        tau_c=tau_from_jets(model.B, x[_J], x[_PHI]),
+        tau_env=_env_load(model, env, state.t, x, state.gusts),
+        energy=x[_E].copy(),
+    )

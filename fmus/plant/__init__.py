@@ -1,0 +1,1 @@
+"""The plant FMU, ``VerenikiPlant``: a thin wrapper over :mod:`fmus.numerics.plant`."""

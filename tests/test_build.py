@@ -1,0 +1,183 @@
+"""build_fmus.py: clean builds, self-contained FMUs, distinct GUIDs, loud verification."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from fmus.build import BuildError, build_all, verify_fmu
+from fmus.catalogue import CATALOGUE, Contract
+from fmus.fmi.osp import OspGroup, OspVariable, osp_model_description
+
+from .conftest import ROOT, run_fmus
+from .test_plant_fmu import COMMANDS, OUTPUTS, H, numerics_loop
+
+pytestmark = pytest.mark.fmu
+PLANT = CATALOGUE[0]
+
+
+def _copy_fmu(fmu_dir: Path, dest: Path) -> Path:
+    for name in ("VerenikiPlant.fmu", "VerenikiPlant_OspModelDescription.xml"):
+        shutil.copy2(fmu_dir / name, dest / name)
+    return dest / "VerenikiPlant.fmu"
+
+
+def test_cli_builds_every_fmu_and_says_so(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "build_fmus.py", "--dest", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for spec in CATALOGUE:
+        assert (tmp_path / f"{spec.model_name}.fmu").is_file()
+        assert (tmp_path / f"{spec.model_name}_OspModelDescription.xml").is_file()
+        assert f"{spec.model_name}.fmu" in proc.stdout
+
+
+def test_cli_rejects_an_unknown_fmu_name(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "build_fmus.py", "--dest", str(tmp_path), "--only", "NoSuchFmu"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 1
+    assert "NoSuchFmu" in proc.stderr
+    assert "VerenikiPlant" in proc.stderr
+
+
+def test_fmu_is_self_contained(fmu_dir: Path) -> None:
+    with zipfile.ZipFile(fmu_dir / "VerenikiPlant.fmu") as z:
+        names = z.namelist()
+        entry = z.read("resources/slavemodule.txt").decode().strip()
+    package = entry.removesuffix("_vereniki_plant")
+    assert package.startswith("vereniki_")
+    assert len(package) == len("vereniki_") + 12
+    carried = {
+        n.split(f"resources/{package}/", 1)[1]
+        for n in names
+        if n.startswith(f"resources/{package}/")
+    }
+    assert {
+        "numerics/plant.py",
+        "numerics/parameters.py",
+        "fmi/slave.py",
+        "fmi/units.py",
+        "plant/vereniki_plant.py",
+    } <= carried
+    assert "fmi/osp.py" not in carried  # build-time only (needs lxml)
+    assert "build.py" not in carried
+    assert "catalogue.py" not in carried
+    assert not [n for n in names if "__pycache__" in n]
+    assert "documentation/README.md" in names
+
+
+def test_same_sources_give_the_same_guid(fmu_dir: Path, tmp_path: Path) -> None:
+    build_all(tmp_path)
+    first = read_model_description(str(fmu_dir / "VerenikiPlant.fmu")).guid
+    assert read_model_description(str(tmp_path / "VerenikiPlant.fmu")).guid == first
+
+
+def test_fmu_runs_its_own_code_when_another_build_was_loaded_first(
+    fmu_dir: Path, tmp_path: Path
+) -> None:
+    """A build from modified sources and the original, in one process: each runs its code."""
+    tree = tmp_path / "tree"
+    shutil.copytree(ROOT / "fmus", tree / "fmus", ignore=shutil.ignore_patterns("__pycache__"))
+    hydro = tree / "fmus" / "numerics" / "hydrodynamics.py"
+    source = hydro.read_text()
+    assert "m11 = mass + 3.0 * added_mass" in source
+    hydro.write_text(source.replace("m11 = mass + 3.0 * added_mass", "m11 = 2.0 * mass"))
+    other = tmp_path / "other"
+    subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from fmus.build import build_all; import sys; build_all(sys.argv[1])",
+            str(other),
+        ],
+        cwd=tree,
+        check=True,
+        timeout=300,
+    )
+    guids = {read_model_description(str(d / "VerenikiPlant.fmu")).guid for d in (fmu_dir, other)}
+    assert len(guids) == 2
+    run = {"inputs": COMMANDS, "steps": 100, "step_size": H, "outputs": OUTPUTS}
+    result = run_fmus(
+        [
+            {"fmu": str(other / "VerenikiPlant.fmu"), "instance": "modified", **run},
+            {"fmu": str(fmu_dir / "VerenikiPlant.fmu"), "instance": "plant", **run},
+        ],
+        tmp_path,
+    )
+    modified, original = (np.array(r["trajectory"]) for r in result["runs"])
+    np.testing.assert_allclose(original, numerics_loop({}, COMMANDS, 100), rtol=0, atol=1e-12)
+    u = OUTPUTS.index("velocity.u")
+    assert abs(modified[-1, u] - original[-1, u]) > 1e-3  # a lighter model: another trajectory
+
+
+def test_verify_reports_a_missing_contract_variable(fmu_dir: Path, tmp_path: Path) -> None:
+    fmu = _copy_fmu(fmu_dir, tmp_path)
+    spec = dataclasses.replace(
+        PLANT,
+        contract=(
+            *PLANT.contract,
+            Contract("pose.z", "output", "Real", "m"),
+            Contract("pose.x", "output", "Real", "km"),
+        ),
+    )
+    with pytest.raises(BuildError) as info:
+        verify_fmu(spec, fmu)
+    text = str(info.value)
+    assert "contract variable pose.z is missing" in text
+    assert "contract variable pose.x: expected ('output', 'Real', 'km')" in text
+
+
+def test_verify_reports_a_bad_zip(fmu_dir: Path, tmp_path: Path) -> None:
+    fmu = _copy_fmu(fmu_dir, tmp_path)
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(broken, "w") as zout:
+        for item in zin.infolist():
+            if item.filename != "resources/slavemodule.txt":
+                zout.writestr(item, zin.read(item))
+        zout.writestr("resources/numerics/__pycache__/plant.cpython-311.pyc", b"")
+        zout.writestr("resources/random.py", b"")
+    with pytest.raises(BuildError) as info:
+        verify_fmu(PLANT, broken)  # its OspModelDescription is the one copied beside it
+    text = str(info.value)
+    assert "missing resources/slavemodule.txt in the zip" in text
+    assert "stray cache file resources/numerics/__pycache__/plant.cpython-311.pyc" in text
+    assert "resources/random shadows the standard library" in text
+
+
+def test_verify_reports_a_bad_osp_group(fmu_dir: Path, tmp_path: Path) -> None:
+    fmu = _copy_fmu(fmu_dir, tmp_path)
+    bad = (
+        OspGroup("Force", "thrust_A", (OspVariable("jet_thrust.A", "N.m"),)),
+        OspGroup(
+            "LinearDisplacement",
+            "mixed",
+            (OspVariable("pose.x", "m", "x"), OspVariable("pose_meas.y", "m", "x")),
+        ),
+    )
+    spec = dataclasses.replace(PLANT, osp_groups=bad)
+    (tmp_path / "VerenikiPlant_OspModelDescription.xml").write_bytes(osp_model_description(bad))
+    with pytest.raises(BuildError) as info:
+        verify_fmu(spec, fmu)
+    text = str(info.value)
+    assert "thrust_A" in text
+    assert "jet_thrust.A" in text
+    assert "mixed" in text
