@@ -97,7 +97,22 @@ def param(
     tunable: bool = False,
 ) -> Any:
     """A scalar parameter field (float, int or bool, from the type of ``default``)."""
-    meta = {
+    meta = _meta(type(default), doc, unit, ge, gt, le, lt, display_unit, tunable)
+    return field(default=default, metadata=meta)
+
+
+def _meta(
+    kind: type,
+    doc: str,
+    unit: str | None,
+    ge: float | None,
+    gt: float | None,
+    le: float | None,
+    lt: float | None,
+    display_unit: str | None,
+    tunable: bool,
+) -> dict[str, Any]:
+    return {
         "doc": doc,
         "unit": unit,
         "ge": ge,
@@ -106,9 +121,8 @@ def param(
         "lt": lt,
         "display_unit": display_unit,
         "tunable": tunable,
-        "kind": type(default),
+        "kind": kind,
     }
-    return field(default=default, metadata=meta)
 
 
 def per_jet(
@@ -121,18 +135,7 @@ def per_jet(
     display_unit: str | None = None,
 ) -> Any:
     """A parameter with one value per jet, a tuple ``(A, B, C)``; flat names ``name.A`` …"""
-    meta = {
-        "doc": doc,
-        "unit": unit,
-        "ge": ge,
-        "gt": gt,
-        "le": None,
-        "lt": None,
-        "display_unit": display_unit,
-        "tunable": False,
-        "kind": float,
-        "per_jet": True,
-    }
+    meta = _meta(float, doc, unit, ge, gt, None, None, display_unit, False) | {"per_jet": True}
     return field(default_factory=lambda: (float(default),) * len(JETS), metadata=meta)
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,6 +53,11 @@ _EPS_T = 1e-9  # [s] two instants closer than this are one instant (times are t0
 # ---------------------------------------------------------------- parameters
 
 
+def toward(degrees: float, doc: str) -> Any:
+    """A direction parameter [rad], shown in degrees: the direction a load travels toward."""
+    return param(degrees * _DEG, unit="rad", display_unit="deg", doc=doc)
+
+
 @dataclass(frozen=True)
 class InitialPose(ParamSet):
     """Initial pose in {I} and body velocity; defaults are the paper's start (section V)."""
@@ -70,12 +75,7 @@ class WindParams(ParamSet):
     """Wind: mean speed toward a direction plus Harris gusts; load from the relative wind."""
 
     speed: float = param(7.0, unit="m/s", ge=0.0, doc="mean wind speed U (Beaufort 4)")
-    direction: float = param(
-        30.0 * _DEG,
-        unit="rad",
-        display_unit="deg",
-        doc="direction the wind blows toward, in {I} from x",
-    )
+    direction: float = toward(30.0, "direction the wind blows toward, in {I} from x")
     gusts: bool = param(True, doc="add Harris-spectrum gusts to the mean speed")
     kappa: float = param(0.0026, ge=0.0, doc="Harris surface drag coefficient κ")
     harris_length: float = param(1800.0, unit="m", gt=0.0, doc="Harris length scale L")
@@ -94,12 +94,7 @@ class CurrentParams(ParamSet):
     """Current: first-order Gauss–Markov speed toward a fixed direction, clipped."""
 
     speed: float = param(0.30, unit="m/s", ge=0.0, doc="mean current speed")
-    direction: float = param(
-        120.0 * _DEG,
-        unit="rad",
-        display_unit="deg",
-        doc="direction the current flows toward, in {I} from x",
-    )
+    direction: float = toward(120.0, "direction the current flows toward, in {I} from x")
     time_constant: float = param(300.0, unit="s", gt=0.0, doc="Gauss–Markov time constant")
     std: float = param(0.05, unit="m/s", ge=0.0, doc="stationary standard deviation of the speed")
     max: float = param(0.514, unit="m/s", ge=0.0, doc="upper clip of the speed (1 knot)")
@@ -109,12 +104,7 @@ class CurrentParams(ParamSet):
 class WavesParams(ParamSet):
     """Waves: slowly varying drift force (always) and first-order wave motion (option)."""
 
-    direction: float = param(
-        60.0 * _DEG,
-        unit="rad",
-        display_unit="deg",
-        doc="direction the waves travel toward, in {I} from x",
-    )
+    direction: float = toward(60.0, "direction the waves travel toward, in {I} from x")
     drift_mean: float = param(2000.0, unit="N", ge=0.0, doc="mean wave-drift force")
     drift_std: float = param(1000.0, unit="N", ge=0.0, doc="stationary std of the drift force")
     drift_time_constant: float = param(

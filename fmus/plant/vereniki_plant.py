@@ -31,6 +31,10 @@ def _vector(prefix: str, axes: tuple[str, ...], units: tuple[str, ...], what: st
     ]
 
 
+def _flag(name: str, doc: str) -> Var:
+    return Var(name, bool, "output", doc, start=True)
+
+
 def _interface() -> list[Var]:
     inputs = [
         Var(n, float, "input", f"commanded thrust of jet {j} (saturated to [0, thrust_max])", "N")
@@ -45,30 +49,13 @@ def _interface() -> list[Var]:
         + _vector("velocity", _VEL, _VEL_UNITS, "true body velocity in {B}")
         + _vector("pose_meas", _POSE, _POSE_UNITS, "measured pose (GNSS, compass; noisy)")
         + _vector("velocity_meas", _VEL, _VEL_UNITS, "measured body velocity (Doppler, gyro)")
-        + [
-            Var(
-                "gnss_ok",
-                bool,
-                "output",
-                "GNSS position valid (false during a dropout)",
-                start=True,
-            )
-        ]
+        + [_flag("gnss_ok", "GNSS position valid (false during a dropout)")]
         + [Var(f"jet_thrust.{j}", float, "output", f"actual thrust of jet {j}", "N") for j in JETS]
         + [
             Var(f"jet_angle.{j}", float, "output", f"actual angle of jet {j}, in (-pi, pi]", "rad")
             for j in JETS
         ]
-        + [
-            Var(
-                f"jet_ok.{j}",
-                bool,
-                "output",
-                f"jet {j} available (false after its failure)",
-                start=True,
-            )
-            for j in JETS
-        ]
+        + [_flag(f"jet_ok.{j}", f"jet {j} available (false after its failure)") for j in JETS]
         + _vector("tau_c", _LOAD, _LOAD_UNITS, "actual control load of the jets on G, {B}")
         + _vector("tau_env", _LOAD, _LOAD_UNITS, "wind + wave-drift load on G, {B}")
         + [
