@@ -24,10 +24,19 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return dest
 
 
-def run_fmus(runs: list[dict[str, Any]], tmp_path: Path, timeout: float = 300.0) -> dict[str, Any]:
-    """Run FMUs through fmpy in a fresh interpreter (see ``tests/fmu_runner.py``)."""
+def run_fmus(
+    runs: list[dict[str, Any]],
+    tmp_path: Path,
+    timeout: float = 300.0,
+    block_modules: tuple[str, ...] = ("fmus",),
+) -> dict[str, Any]:
+    """Run FMUs through fmpy in a fresh interpreter (see ``tests/fmu_runner.py``).
+
+    By default the host cannot import the project's own ``fmus`` package: an FMU must run on
+    the code it carries.
+    """
     config = tmp_path / "runner.json"
-    config.write_text(json.dumps({"runs": runs}))
+    config.write_text(json.dumps({"runs": runs, "block_modules": list(block_modules)}))
     result = tmp_path / "runner.out.json"
     proc = subprocess.run(
         [sys.executable, str(RUNNER), str(config), str(result)],

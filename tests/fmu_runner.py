@@ -5,7 +5,7 @@ interpreter, so each load must be isolated from the test process). Usage::
 
     python tests/fmu_runner.py CONFIG.json RESULT.json
 
-CONFIG: {"runs": [{"fmu": path, "parameters": {name: value}, "inputs": {name: value},
+CONFIG: {"block_modules": [top-level package names no import may find], "runs": [{"fmu": path, "parameters": {name: value}, "inputs": {name: value},
 "steps": n, "step_size": h, "outputs": [names], "events": [[step, {name: value}]]}, ...]}.
 All runs are instantiated first, then initialised, then stepped in lockstep. Writes one JSON
 object to RESULT: {"runs": [{"trajectory": [[values at t0], [after step 1], ...],
@@ -51,9 +51,22 @@ def _get(slave: FMU2Slave, md_vars: dict, names: list[str]) -> list[float]:
     return out
 
 
+class _Blocker:
+    """A meta-path finder refusing some top-level packages: proves an FMU does not need them."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.names = set(names)
+
+    def find_spec(self, name: str, path: object = None, target: object = None) -> None:
+        if name.split(".")[0] in self.names:
+            raise ModuleNotFoundError(f"{name} is blocked in this host", name=name)
+
+
 def main(path: str, out: str) -> None:
     with open(path) as f:
         config = json.load(f)
+    if config.get("block_modules"):
+        sys.meta_path.insert(0, _Blocker(config["block_modules"]))
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(_logger)
     runs = []
