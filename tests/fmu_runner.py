@@ -5,7 +5,8 @@ interpreter, so each load must be isolated from the test process). Usage::
 
     python tests/fmu_runner.py CONFIG.json RESULT.json
 
-CONFIG: {"block_modules": [top-level package names no import may find], "runs": [{"fmu": path, "parameters": {name: value}, "inputs": {name: value},
+CONFIG: {"block_modules": [top-level packages no import may find], "runs": [{"fmu": path,
+"parameters": {name: value}, "inputs": {name: value},
 "steps": n, "step_size": h, "outputs": [names], "events": [[step, {name: value}]]}, ...]}.
 All runs are instantiated first, then initialised, then stepped in lockstep. Writes one JSON
 object to RESULT: {"runs": [{"trajectory": [[values at t0], [after step 1], ...],
@@ -58,7 +59,7 @@ class _Blocker:
         self.names = set(names)
 
     def find_spec(self, name: str, path: object = None, target: object = None) -> None:
-        if name.split(".")[0] in self.names:
+        if name.split(".", maxsplit=1)[0] in self.names:
             raise ModuleNotFoundError(f"{name} is blocked in this host", name=name)
 
 
