@@ -114,9 +114,10 @@ def gauss_markov_step(
 ) -> float:
     """One exact step of ẋ = −(x − mean)/T + w of stationary standard deviation ``std``, clipped.
 
-    x(t + dt) = mean + (x − mean)·e^(−dt/T) + std·√(1 − e^(−2dt/T))·N(0, 1): the update does not
-    depend on ``dt`` in distribution, so the process is the same whatever the sampling clock.
-    Draws one standard normal from ``rng``.
+    x(t + dt) = mean + (x − mean)·e^(−dt/T) + std·√(1 − e^(−2dt/T))·N(0, 1): without the clip the
+    process has the same law whatever the sampling clock; a clip that binds (the drift's lower
+    bound is only 2σ below its mean) shifts the stationary mean and std a little, and slightly
+    differently for different clocks. Draws one standard normal from ``rng``.
     """
     decay = math.exp(-dt / time_constant)
     nxt = (

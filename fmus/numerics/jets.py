@@ -11,7 +11,8 @@ __all__ = ["angle_rate", "thrust_rate", "wrap_array"]
 def wrap_array(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angles wrapped to (−π, π] [rad], elementwise."""
     wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
-    return wrapped
+    # np.mod rounds a tiny negative π − angle up to 2π: that lands on −π, which is excluded.
+    return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
 
 
 def thrust_rate(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
@@ -73,10 +74,10 @@ class ParamSpec:
         """A :class:`Problem` if ``value`` is not allowed, else ``None``."""
         if self.kind is bool:
             return None if isinstance(value, bool) else Problem(self.name, value, self.allowed())
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             return Problem(self.name, value, self.allowed())
-        if self.kind is int and int(value) != value:
-            return Problem(self.name, value, self.allowed())
+        if self.kind is int and not isinstance(value, numbers.Integral):
+            return Problem(self.name, value, self.allowed())  # 3.0 is no Integer: FMI types it
         v = float(value)
         ok = math.isfinite(v)
         ok = ok and (self.ge is None or v >= self.ge) and (self.gt is None or v > self.gt)
@@ -252,6 +253,10 @@ def from_flat(cls: type[T], values: Mapping[str, Any]) -> T:
     """
     known = {s.name for s in specs(cls)}
     unknown = [Problem(k, v, "unknown parameter") for k, v in values.items() if k not in known]
+    try:
+        built = _build(cls, {k: v for k, v in values.items() if k in known}, "", set())
+    except ParameterError as err:
+        raise ParameterError(unknown + err.problems) from None
     if unknown:
         raise ParameterError(unknown)
-    return _build(cls, values, "", set())
+    return built
