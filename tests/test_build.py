@@ -181,3 +181,16 @@ def test_verify_reports_a_bad_osp_group(fmu_dir: Path, tmp_path: Path) -> None:
     assert "thrust_A" in text
     assert "jet_thrust.A" in text
     assert "mixed" in text
+
+
+def test_many_instances_of_every_fmu_in_one_process(fmu_dir: Path, tmp_path: Path) -> None:
+    """pythonfmu 0.7 loses a reference to the entry module's dict per instance (see build.py):
+    without the pin in the entry module the second instance of an FMU crashes the host."""
+    runs = [
+        {"fmu": str(fmu_dir / f"{spec.model_name}.fmu"), "instance": f"{spec.model_name}{i}",
+         "steps": 3, "step_size": H, "outputs": []}
+        for spec in CATALOGUE for i in range(4)
+    ]  # fmt: skip
+    result = run_fmus(runs, tmp_path)
+    assert [r["error"] for r in result["runs"]] == [None] * len(runs)
+    assert all(len(r["trajectory"]) == 4 for r in result["runs"])
