@@ -161,19 +161,15 @@ def build_fmu(spec: FmuSpec, dest: Path) -> Path:
     return target
 
 
-def _variables(fmu: Path) -> dict[str, tuple[str, str, str | None]]:
-    md = read_model_description(str(fmu))
-    return {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables}
-
-
 def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
     """Check a built FMU; raise :class:`BuildError` listing every problem.
 
     Checks: the zip holds modelDescription.xml, the Linux binary, the entry module named in
     ``resources/slavemodule.txt`` and the carried package (no ``__pycache__``, no module at the
     top of ``resources/`` that shadows the standard library); ``fmpy validate`` finds nothing;
-    modelName and modelIdentifier are the class name; every contract variable exists with its
-    causality, type and unit; the OspModelDescription beside it validates and its groups check.
+    modelName and modelIdentifier are the class name; every variable has a description; there is
+    a DefaultExperiment; every contract variable exists with its causality, type and unit; the
+    OspModelDescription beside it validates and its groups check.
     """
     problems: list[str] = []
     with zipfile.ZipFile(fmu) as z:
@@ -218,7 +214,12 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
         ):
             problems.append("modelName and modelIdentifier must both be " + spec.model_name)
     problems += [f"fmpy validate: {p}" for p in validate_fmu(str(fmu))]
-    variables = _variables(fmu)
+    md = read_model_description(str(fmu))
+    variables = {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables}
+    problems += [f"variable {v.name} has no description" for v in md.modelVariables
+                 if not v.description]  # fmt: skip
+    if md.defaultExperiment is None:
+        problems.append("no DefaultExperiment")
     for c in spec.contract:
         got = variables.get(c.name)
         if got is None:

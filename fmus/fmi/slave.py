@@ -20,13 +20,16 @@ from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from ..numerics.errors import InputError, ParameterError
 from ..numerics.parameters import ParamSet, from_flat, specs
 from .units import UNITS, unit_definitions
 
-__all__ = ["SuiteSlave", "UnitReal", "Var"]
+__all__ = ["SuiteSlave", "UnitReal", "Var", "vector_vars"]
+
+_PINNED: list[object] = []  # see SuiteSlave._fatal
 
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
 
@@ -85,6 +88,26 @@ class Var:
         self.description, self.unit, self.start = description, unit, start
 
 
+def vector_vars(
+    prefix: str,
+    axes: tuple[str, ...],
+    causality: str,
+    doc: str,
+    units: tuple[str | None, ...] | str | None = None,
+    kind: type = float,
+) -> list[Var]:
+    """One variable per axis (or jet), ``prefix.<axis>``; ``{axis}`` in ``doc`` names it.
+
+    ``units`` is one unit per axis or one for all. Boolean variables start true, others 0.
+    """
+    unit_of = units if isinstance(units, tuple) else (units,) * len(axes)
+    start: float | bool = True if kind is bool else 0.0
+    return [
+        Var(f"{prefix}.{a}", kind, causality, doc.format(axis=a), u, start=start)
+        for a, u in zip(axes, unit_of, strict=True)
+    ]
+
+
 class SuiteSlave(Fmi2Slave):
     """Base class of every FMU of the suite.
 
@@ -97,19 +120,29 @@ class SuiteSlave(Fmi2Slave):
     license = "MIT"
     version = "0.1.0"
     description: ClassVar[str] = ""
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=107.0, step_size=0.05)
+    """The paper's task: 107 s at the communication step 0.05 s (``scenarios.md``)."""
+    parameter_set: ClassVar[type[ParamSet] | None] = None
+    """The wrapper's parameters: one FMI parameter per leaf, declared by ``__init__``."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.values: dict[str, Any] = {}
-        self._real_units: dict[str, str] = {}
-        self._param_sets: list[tuple[str, type[ParamSet]]] = []
         self._failed = False
+        if self.parameter_set is not None:
+            self.add_parameters(self.parameter_set)
+        for var in self.interface():
+            self.add_variable(var)
+
+    @classmethod
+    def interface(cls) -> list[Var]:
+        """The inputs and outputs, in declaration order (a wrapper overrides this)."""
+        return []
 
     # ------------------------------------------------------------ declaration
 
     def add_parameters(self, cls: type[ParamSet], prefix: str = "") -> None:
         """Declare one FMI parameter per leaf of ``cls``, start value = its default."""
-        self._param_sets.append((prefix, cls))
         for spec in specs(cls):
             name = prefix + spec.name
             variability = Fmi2Variability.tunable if spec.tunable else Fmi2Variability.fixed
@@ -200,6 +233,12 @@ class SuiteSlave(Fmi2Slave):
         """Set output values by name."""
         self.values.update(values)
 
+    def publish_vectors(self, *vectors: tuple[str, tuple[str, ...], Any]) -> None:
+        """Set ``prefix.<axis>`` outputs from ``(prefix, axes, values)`` triples, as floats."""
+        for prefix, axes, values in vectors:
+            for axis, value in zip(axes, values, strict=True):
+                self.values[f"{prefix}.{axis}"] = float(value)
+
     def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
         """Current values of ``names`` (inputs, typically)."""
         return [self.values[n] for n in names]
@@ -217,17 +256,29 @@ class SuiteSlave(Fmi2Slave):
     ) -> None:
         self._start_time = float(start_time)
 
+    def _fatal(self, message: str) -> None:
+        """Log ``message`` as an error and make the coming exception safe for the host.
+
+        pythonfmu 0.7 turns a Python exception into fmi2Fatal and, on the way, drops its
+        references to the slave class, the instance and the log queue; freeing the instance
+        later drops them again. That double release corrupts the interpreter (a segfault at the
+        next garbage collection). One extra reference to each, kept for the life of the
+        process, pays back the double release.
+        """
+        self._failed = True
+        self.log(message, Fmi2Status.error)
+        _PINNED.extend((type(self), self, self.log_queue))
+
     def exit_initialization_mode(self) -> None:
         try:
             self.setup(getattr(self, "_start_time", 0.0))
         except ParameterError as err:
-            self._failed = True
-            for problem in err.problems:
+            for problem in err.problems[:-1]:
                 self.log(f"{self.instance_name}: invalid parameter {problem}", Fmi2Status.error)
+            self._fatal(f"{self.instance_name}: invalid parameter {err.problems[-1]}")
             raise
-        except InputError as err:
-            self._failed = True
-            self.log(f"{self.instance_name}: {err}", Fmi2Status.error)
+        except Exception as err:  # an input at its start value, or a bug: report it, then fail
+            self._fatal(f"{self.instance_name}: initialization failed: {err}")
             raise
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -251,4 +302,7 @@ class SuiteSlave(Fmi2Slave):
                 Fmi2Status.error,
             )
             return False
+        except Exception as err:  # a bug, not a user mistake: fmi2Fatal, safely
+            self._fatal(f"{self.instance_name}: step at t = {current_time:g} s failed: {err!r}")
+            raise
         return True

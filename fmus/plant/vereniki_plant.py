@@ -9,9 +9,8 @@ Interface table: ``fmus/plant/README.md``.
 from __future__ import annotations
 
 import numpy as np
-from pythonfmu.default_experiment import DefaultExperiment
 
-from ..fmi.slave import SuiteSlave, Var
+from ..fmi.slave import SuiteSlave, Var, vector_vars
 from ..numerics import plant
 from ..numerics.parameters import JETS
 
@@ -19,64 +18,10 @@ __all__ = ["VerenikiPlant"]
 
 _POSE, _VEL, _LOAD = ("x", "y", "psi"), ("u", "v", "r"), ("Fx", "Fy", "Nz")
 _POSE_UNITS, _VEL_UNITS, _LOAD_UNITS = ("m", "m", "rad"), ("m/s", "m/s", "rad/s"), ("N", "N", "N.m")
+_ENERGY = ("thrust_squared", "thrust_impulse", "propulsion")
 
 THRUST_CMD = tuple(f"jet_thrust_cmd.{j}" for j in JETS)
 ANGLE_CMD = tuple(f"jet_angle_cmd.{j}" for j in JETS)
-
-
-def _vector(prefix: str, axes: tuple[str, ...], units: tuple[str, ...], what: str) -> list[Var]:
-    return [
-        Var(f"{prefix}.{a}", float, "output", f"{what}: {a}", u)
-        for a, u in zip(axes, units, strict=True)
-    ]
-
-
-def _flag(name: str, doc: str) -> Var:
-    return Var(name, bool, "output", doc, start=True)
-
-
-def _interface() -> list[Var]:
-    inputs = [
-        Var(n, float, "input", f"commanded thrust of jet {j} (saturated to [0, thrust_max])", "N")
-        for n, j in zip(THRUST_CMD, JETS, strict=True)
-    ]
-    inputs += [
-        Var(n, float, "input", f"commanded angle of jet {j} (it turns the short way)", "rad")
-        for n, j in zip(ANGLE_CMD, JETS, strict=True)
-    ]
-    outputs = (
-        _vector("pose", _POSE, _POSE_UNITS, "true pose of G in {I}")
-        + _vector("velocity", _VEL, _VEL_UNITS, "true body velocity in {B}")
-        + _vector("pose_meas", _POSE, _POSE_UNITS, "measured pose (GNSS, compass; noisy)")
-        + _vector("velocity_meas", _VEL, _VEL_UNITS, "measured body velocity (Doppler, gyro)")
-        + [_flag("gnss_ok", "GNSS position valid (false during a dropout)")]
-        + [Var(f"jet_thrust.{j}", float, "output", f"actual thrust of jet {j}", "N") for j in JETS]
-        + [
-            Var(f"jet_angle.{j}", float, "output", f"actual angle of jet {j}, in (-pi, pi]", "rad")
-            for j in JETS
-        ]
-        + [_flag(f"jet_ok.{j}", f"jet {j} available (false after its failure)") for j in JETS]
-        + _vector("tau_c", _LOAD, _LOAD_UNITS, "actual control load of the jets on G, {B}")
-        + _vector("tau_env", _LOAD, _LOAD_UNITS, "wind + wave-drift load on G, {B}")
-        + [
-            Var(
-                "energy.thrust_squared",
-                float,
-                "output",
-                "integral of sum J_i^2 dt (Table I)",
-                "N2.s",
-            ),
-            Var("energy.thrust_impulse", float, "output", "integral of sum J_i dt", "N.s"),
-            Var(
-                "energy.propulsion",
-                float,
-                "output",
-                "ideal jet energy, integral of sum J_i^1.5 / sqrt(2 rho A_n) dt",
-                "J",
-            ),
-        ]
-    )
-    return inputs + outputs
 
 
 class VerenikiPlant(SuiteSlave):
@@ -86,13 +31,39 @@ class VerenikiPlant(SuiteSlave):
         "Triangular DP platform Vereniki: 3-DOF dynamics, three rotating pump-jets "
         "with thrust and rate limits, wind, current, waves and sensor noise"
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=107.0, step_size=0.05)
+    parameter_set = plant.PlantParams
 
-    def __init__(self, **kwargs: object) -> None:
-        super().__init__(**kwargs)
-        self.add_parameters(plant.PlantParams)
-        for var in _interface():
-            self.add_variable(var)
+    @classmethod
+    def interface(cls) -> list[Var]:
+        return (
+            vector_vars("jet_thrust_cmd", JETS, "input",
+                        "commanded thrust of jet {axis} (saturated to [0, thrust_max])", "N")
+            + vector_vars("jet_angle_cmd", JETS, "input",
+                          "commanded angle of jet {axis} (it turns the short way)", "rad")
+            + vector_vars("pose", _POSE, "output", "true pose of G in {{I}}: {axis}", _POSE_UNITS)
+            + vector_vars("velocity", _VEL, "output", "true body velocity in {{B}}: {axis}",
+                          _VEL_UNITS)
+            + vector_vars("pose_meas", _POSE, "output",
+                          "measured pose (GNSS, compass; noisy): {axis}", _POSE_UNITS)
+            + vector_vars("velocity_meas", _VEL, "output",
+                          "measured body velocity (Doppler, gyro): {axis}", _VEL_UNITS)
+            + [Var("gnss_ok", bool, "output", "GNSS position valid (false during a dropout)",
+                   start=True)]
+            + vector_vars("jet_thrust", JETS, "output", "actual thrust of jet {axis}", "N")
+            + vector_vars("jet_angle", JETS, "output",
+                          "actual angle of jet {axis}, in (-pi, pi]", "rad")
+            + vector_vars("jet_ok", JETS, "output",
+                          "jet {axis} available (false after its failure)", kind=bool)
+            + vector_vars("tau_c", _LOAD, "output",
+                          "actual control load of the jets on G, {{B}}: {axis}", _LOAD_UNITS)
+            + vector_vars("tau_env", _LOAD, "output", "wind + wave-drift load on G, {{B}}: {axis}",
+                          _LOAD_UNITS)
+            + [Var("energy.thrust_squared", float, "output",
+                   "integral of sum J_i^2 dt (Table I)", "N2.s"),
+               Var("energy.thrust_impulse", float, "output", "integral of sum J_i dt", "N.s"),
+               Var("energy.propulsion", float, "output",
+                   "ideal jet energy, integral of sum J_i^1.5 / sqrt(2 rho A_n) dt", "J")]
+        )  # fmt: skip
 
     def setup(self, start_time: float) -> None:
         params = self.parameters(plant.PlantParams)
@@ -111,8 +82,7 @@ class VerenikiPlant(SuiteSlave):
 
     def _publish(self) -> None:
         out = plant.outputs(self._model, self._state)
-        values: dict[str, object] = {"gnss_ok": bool(out.gnss_ok)}
-        for prefix, axes, vec in (
+        self.publish_vectors(
             ("pose", _POSE, out.pose),
             ("velocity", _VEL, out.velocity),
             ("pose_meas", _POSE, out.pose_meas),
@@ -121,8 +91,7 @@ class VerenikiPlant(SuiteSlave):
             ("jet_angle", JETS, out.jet_angle),
             ("tau_c", _LOAD, out.tau_c),
             ("tau_env", _LOAD, out.tau_env),
-            ("energy", ("thrust_squared", "thrust_impulse", "propulsion"), out.energy),
-        ):
-            values.update({f"{prefix}.{a}": float(v) for a, v in zip(axes, vec, strict=True)})
-        values.update({f"jet_ok.{j}": bool(ok) for j, ok in zip(JETS, out.jet_ok, strict=True)})
-        self.publish(values)
+            ("energy", _ENERGY, out.energy),
+        )
+        self.publish({"gnss_ok": bool(out.gnss_ok)})
+        self.publish({f"jet_ok.{j}": bool(ok) for j, ok in zip(JETS, out.jet_ok, strict=True)})
