@@ -8,10 +8,11 @@ only, never carried inside the FMUs.
 
 from __future__ import annotations
 
+from .allocator import allocator
 from .common import Contract, FmuSpec
 from .plant import plant
 
 __all__ = ["CATALOGUE", "Contract", "FmuSpec"]
 
-CATALOGUE: tuple[FmuSpec, ...] = (plant(),)
+CATALOGUE: tuple[FmuSpec, ...] = (plant(), allocator())
 """Every FMU ``build_fmus.py`` builds, in build order."""

@@ -1,0 +1,1 @@
+"""The allocator FMU, ``ThrustAllocator``: a thin wrapper over :mod:`fmus.numerics.allocation`."""
