@@ -194,3 +194,19 @@ def test_many_instances_of_every_fmu_in_one_process(fmu_dir: Path, tmp_path: Pat
     result = run_fmus(runs, tmp_path)
     assert [r["error"] for r in result["runs"]] == [None] * len(runs)
     assert all(len(r["trajectory"]) == 4 for r in result["runs"])
+
+
+def test_failed_instances_are_freed_safely(fmu_dir: Path, tmp_path: Path) -> None:
+    """pythonfmu 0.7 releases the slave's references twice after a Python exception (once when
+    it reports fmi2Fatal, once in freeInstance); SuiteSlave pins one more of each. Without the
+    pin this very run segfaults in the garbage collector (measured on a build without it)."""
+    fmu = str(fmu_dir / "BacksteppingController.fmu")
+    nan_at_2 = [[2, {"pose_meas.y": float("nan")}], [3, {"pose_meas.y": 0.0}]]
+    result = run_fmus([
+        {"fmu": fmu, "instance": "bad", "parameters": {"variant": 0, "gains_b.tau2": -1.0},
+         "steps": 1, "step_size": H, "outputs": ["tau_cmd.Fx"]},
+        {"fmu": fmu, "instance": "refused", "events": nan_at_2, "steps": 6, "step_size": H,
+         "outputs": ["tau_cmd.Fx"], "continue_on_error": True},
+    ], tmp_path)  # fmt: skip  # the runner frees both, then runs gc.collect()
+    assert [r["failed_at"] for r in result["runs"]] == [0, 3]
+    assert len(result["runs"][1]["trajectory"]) == 7

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from .allocator import allocator
 from .common import Contract, FmuSpec
+from .controller import controller
 from .plant import plant
 
 __all__ = ["CATALOGUE", "Contract", "FmuSpec"]
 
-CATALOGUE: tuple[FmuSpec, ...] = (plant(), allocator())
+CATALOGUE: tuple[FmuSpec, ...] = (plant(), controller(), allocator())
 """Every FMU ``build_fmus.py`` builds, in build order."""

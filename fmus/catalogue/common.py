@@ -52,16 +52,19 @@ def vector(prefix: str, axes: tuple[tuple[str, str, str], ...], causality: str) 
     return [Contract(f"{prefix}.{a}", causality, "Real", u) for a, u, _ in axes]
 
 
-def planar_group(prefix: str, axes: tuple[tuple[str, str, str], ...]) -> OspGroup:
-    """Generic ``prefix`` holding a linear group (x, y) and an angular one (z)."""
+def planar_group(
+    prefix: str, axes: tuple[tuple[str, str, str], ...], name: str | None = None
+) -> OspGroup:
+    """Generic ``name`` (default ``prefix``): a linear group (x, y) and an angular one (z)."""
+    name = name or prefix
     lin = tuple(OspVariable(f"{prefix}.{a}", u, ax) for a, u, ax in axes[:2])
     ang = (OspVariable(f"{prefix}.{axes[2][0]}", axes[2][1], "z"),)
     return OspGroup(
         "Generic",
-        prefix,
+        name,
         children=(
-            OspGroup(LINEAR[axes[0][1]], f"{prefix}.linear", lin),
-            OspGroup(ANGULAR[axes[2][1]], f"{prefix}.angular", ang),
+            OspGroup(LINEAR[axes[0][1]], f"{name}.linear", lin),
+            OspGroup(ANGULAR[axes[2][1]], f"{name}.angular", ang),
         ),
     )
 

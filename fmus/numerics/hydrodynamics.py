@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["coriolis", "mass_diagonal", "morison_drag"]
+__all__ = [
+    "coriolis",
+    "coriolis_jacobian",
+    "mass_diagonal",
+    "morison_drag",
+    "morison_drag_jacobian",
+]
 
 
 def mass_diagonal(
@@ -53,3 +59,34 @@ def morison_drag(
     fx = -k_d * speed * rel_x
     fy = -k_d * speed * rel_y
     return np.array([fx.sum(), fy.sum(), float(positions[:, 0] @ fy - positions[:, 1] @ fx)])
+
+
+def morison_drag_jacobian(
+    k_d: float,
+    positions: NDArray[np.float64],
+    nu: NDArray[np.float64],
+    current_b: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """∂q/∂ν of :func:`morison_drag`, shape (3, 3), analytic.
+
+    For f_i = −k_d ‖v_i‖ v_i, ∂f_i/∂v_i = −k_d (‖v_i‖ I + v_i v_iᵀ/‖v_i‖) (zero at v_i = 0, where
+    the drag is C¹), and ∂v_i/∂ν = [[1, 0, −y_i], [0, 1, x_i]].
+    """
+    u, v, r = nu
+    jac = np.zeros((3, 3))
+    for xi, yi in positions:
+        rel = np.array([u - r * yi - current_b[0], v + r * xi - current_b[1]])
+        speed = float(np.hypot(rel[0], rel[1]))
+        if speed == 0.0:
+            continue
+        d_f = -k_d * (speed * np.eye(2) + np.outer(rel, rel) / speed)
+        g = np.array([[1.0, 0.0, -yi], [0.0, 1.0, xi]])
+        lever = np.array([[1.0, 0.0], [0.0, 1.0], [-yi, xi]])
+        jac += lever @ d_f @ g
+    return jac
+
+
+def coriolis_jacobian(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+    """∂c/∂ν of :func:`coriolis`, shape (3, 3)."""
+    u, v, r = nu
+    return np.array([[0.0, m11 * r, m11 * v], [-m11 * r, 0.0, -m11 * u], [0.0, 0.0, 0.0]])

@@ -1,0 +1,1 @@
+"""The controller FMU, ``BacksteppingController``: a wrapper over the backstepping numerics."""

@@ -1,0 +1,413 @@
+"""The backstepping controller of the paper, section III (``shared/spec/control.md``).
+
+Case A models the force response as first order (7a), case B as second order (7b). The law
+is written in the paper's notation: η = (x, y, ψ), ν = (u, v, r), τ = (F_x, F_y, N_z) in {B}.
+
+The derivatives the law needs (τ̇_des in case A, ṗ_des in case B) are taken along the model,
+never by differencing the noisy measurements: τ_des changes by ≈ 0.77 MN per metre of position
+error, so a numerical derivative would differentiate the GNSS noise. Only two smooth signals are
+differentiated numerically, by first-order filters that start at their input (no start-up
+kick): the measured τ_c (p = τ̇_c, case B) and the analytic τ̇_des (τ̈_des, case B).
+
+:func:`law` evaluates τ_des, its derivative and the Lyapunov function for one state;
+:func:`control_step` runs one sample of the controller (observer, filters, law) over an
+explicit, immutable :class:`ControllerState`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InputError, Problem
+from .geometry import column_positions
+from .hydrodynamics import (
+    coriolis,
+    coriolis_jacobian,
+    mass_diagonal,
+    morison_drag,
+    morison_drag_jacobian,
+)
+from .kinematics import rotation, wrap_angle
+from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
+from .parameters import ParamSet, group, param
+from .plant import PlantParams
+
+__all__ = [
+    "ControllerInputs",
+    "ControllerModel",
+    "ControllerOutputs",
+    "ControllerParams",
+    "ControllerState",
+    "GainsA",
+    "GainsB",
+    "LawTerms",
+    "control_step",
+    "controller_init",
+    "law",
+]
+
+_P = PlantParams()
+_M11, _M33 = mass_diagonal(
+    _P.mass, _P.added_mass, _P.inertia_zz, column_positions(_P.d_AG, _P.d_DG, _P.d_DC)
+)
+_ZERO2 = np.zeros(2)
+
+
+def _gain(default: float, doc: str) -> Any:
+    return param(default, gt=0.0, doc=doc)
+
+
+@dataclass(frozen=True)
+class GainsA(ParamSet):
+    """Case A gains; defaults are the paper's (section V), τ1 the slower jet lag."""
+
+    k: float = _gain(0.07, "position gain k of (11)")
+    k1: float = _gain(0.07, "position gain k1 of (11)")
+    c_u: float = _gain(0.07, "surge velocity-error gain c_u")
+    c_v: float = _gain(0.07, "sway velocity-error gain c_v")
+    c_psi: float = _gain(1.2, "heading gain c_psi of (31)")
+    c_r: float = _gain(0.7, "yaw-rate error gain c_r")
+    c_Fx: float = _gain(0.07, "force-error gain c_Fx")
+    c_Fy: float = _gain(0.07, "force-error gain c_Fy")
+    c_Nz: float = _gain(0.7, "torque-error gain c_Nz")
+    lambda_p: float = _gain(1.0, "Lyapunov weight of V1 (1 = the paper)")
+    lambda_psi: float = _gain(1.0, "Lyapunov weight of psi_e^2/2 (1 = the paper)")
+    tau1: float = param(1.25, unit="s", gt=0.0, doc="time constant of the force model (7a)")
+
+
+@dataclass(frozen=True)
+class GainsB(ParamSet):
+    """Case B gains; defaults are the paper's (section V); τ2 gives a ζ = 0.6 response."""
+
+    k: float = _gain(0.5, "position gain k of (11)")
+    k1: float = _gain(0.5, "position gain k1 of (11)")
+    c_u: float = _gain(2.0, "surge velocity-error gain c_u")
+    c_v: float = _gain(2.0, "sway velocity-error gain c_v")
+    c_psi: float = _gain(4.0, "heading gain c_psi of (31)")
+    c_r: float = _gain(2.0, "yaw-rate error gain c_r")
+    c_Fx: float = _gain(0.5, "force-error gain c_Fx")
+    c_Fy: float = _gain(0.5, "force-error gain c_Fy")
+    c_Nz: float = _gain(1.0, "torque-error gain c_Nz")
+    c_px: float = _gain(1.0, "force-rate error gain c_px")
+    c_py: float = _gain(1.0, "force-rate error gain c_py")
+    c_pz: float = _gain(1.0, "torque-rate error gain c_pz")
+    lambda_p: float = _gain(1.0, "Lyapunov weight of V1 (1 = the paper)")
+    lambda_psi: float = _gain(1.0, "Lyapunov weight of psi_e^2/2 (1 = the paper)")
+    tau2: float = param(0.7, unit="s", gt=0.0, doc="time constant of the force model (7b)")
+
+
+@dataclass(frozen=True)
+class ControllerParams(ParamSet):
+    """Every number of the controller; defaults are the paper's case A, observer off."""
+
+    _root: ClassVar[bool] = True
+
+    variant: int = param(1, ge=1, le=2, doc="1 = case A (7a), 2 = case B (7b)")
+    gains_a: GainsA = group(GainsA, "case A gains")
+    gains_b: GainsB = group(GainsB, "case B gains")
+    mass_error: float = param(
+        0.0, gt=-1.0, doc="relative error e_m of the mass estimate: m_hat = (1 + e_m) m"
+    )
+    m11: float = param(_M11, unit="kg", gt=0.0, doc="nominal surge/sway mass m + 3 m_a")
+    m33: float = param(_M33, unit="kg.m2", gt=0.0, doc="nominal yaw inertia I_zz + m_a sum r^2")
+    drag: float = param(
+        _P.drag, unit="N.s2/m2", ge=0.0, doc="nominal Morison drag constant k_d of one column"
+    )
+    d_AG: float = param(_P.d_AG, unit="m", gt=0.0, doc="distance from G to column A (drag model)")
+    d_DG: float = param(_P.d_DG, unit="m", gt=0.0, doc="distance from G to D (drag model)")
+    d_DC: float = param(_P.d_DC, unit="m", gt=0.0, doc="distance from D to B, C (drag model)")
+    coriolis: bool = param(True, doc="the model (and the law) include the Coriolis load c(nu)")
+    derivative_filter_time: float = param(
+        0.5, unit="s", gt=0.0, doc="time constant T_d of the filtered derivatives (case B)"
+    )
+    observer: int = param(0, ge=0, le=1, doc="0 = measurements straight to the law, 1 = EKF")
+    bias_feedforward: bool = param(
+        True, doc="with the observer on, cancel its bias estimate in tau_des"
+    )
+    ekf: ObserverParams = group(ObserverParams, "observer (EKF) noise settings")
+
+    @property
+    def gains(self) -> GainsA | GainsB:
+        """The gains of the selected case."""
+        return self.gains_a if self.variant == 1 else self.gains_b
+
+
+@dataclass(frozen=True)
+class ControllerModel:
+    """Constants derived once from :class:`ControllerParams`: the estimated model."""
+
+    params: ControllerParams
+    m11: float
+    m33: float
+    positions: NDArray[np.float64]
+    observer: ObserverModel
+
+    @classmethod
+    def from_params(cls, params: ControllerParams) -> ControllerModel:
+        """Apply the mass error; ``params`` was validated on construction."""
+        scale = 1.0 + params.mass_error
+        positions = column_positions(params.d_AG, params.d_DG, params.d_DC)
+        m11, m33 = scale * params.m11, scale * params.m33
+        return cls(
+            params=params,
+            m11=m11,
+            m33=m33,
+            positions=positions,
+            observer=ObserverModel(params.ekf, m11, m33, positions, params.drag, params.coriolis),
+        )
+
+    def hydro(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """h(ν) = q̂(ν) (+ ĉ(ν)): the modelled load, zero current [N, N, N·m]."""
+        h = morison_drag(self.params.drag, self.positions, nu, _ZERO2)
+        return h + coriolis(self.m11, nu) if self.params.coriolis else h
+
+    def hydro_jacobian(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂h/∂ν, analytic."""
+        jac = morison_drag_jacobian(self.params.drag, self.positions, nu, _ZERO2)
+        return jac + coriolis_jacobian(self.m11, nu) if self.params.coriolis else jac
+
+
+@dataclass(frozen=True)
+class LawTerms:
+    """One evaluation of the law; vectors are (x, y, ψ) or (F_x, F_y, N_z)."""
+
+    error: NDArray[np.float64]  # (x_e, y_e, ψ_e) [m, m, rad], ψ_e wrapped
+    rho: NDArray[np.float64]  # R(ψ)ᵀ (x_e, y_e)
+    z: NDArray[np.float64]  # (z_u, z_v, z_r) [m/s, m/s, rad/s]
+    tau_des: NDArray[np.float64]  # (21), (33)
+    tau_des_dot: NDArray[np.float64]  # along the model
+    zeta: NDArray[np.float64]  # (z_u/m̂11, z_v/m̂11, z_r/m̂33)
+    zeta_dot: NDArray[np.float64]
+    nu_dot: NDArray[np.float64]  # model acceleration M̂⁻¹(h + τ_c + b_B)
+    lyapunov_pose: float  # λ_p ½‖ρ‖² + ½(z_u² + z_v²) + λ_ψ ½ψ_e² + ½z_r²
+
+
+def law(
+    model: ControllerModel,
+    eta: NDArray[np.float64],
+    nu: NDArray[np.float64],
+    tau_c: NDArray[np.float64],
+    eta_r: NDArray[np.float64],
+    nu_r: NDArray[np.float64],
+    bias_b: NDArray[np.float64] | None = None,
+) -> LawTerms:
+    """τ_des (21, 33) and its derivative along the model, for a constant reference velocity.
+
+    Parameters
+    ----------
+    eta, nu : pose in {I} and body velocity, shape (3,)
+    tau_c : the actual control load on G in {B}, shape (3,)
+    eta_r, nu_r : the reference pose and body velocity (ν̇_R = 0), shape (3,)
+    bias_b : an environmental load in {B} the law cancels (bias feed-forward), or None
+
+    Notes
+    -----
+    With S = k + k1, e = (x_e, y_e), ρ = R(ψ)ᵀe, d = R(ψ)ᵀδ = ν_R − R(−ψ_e)ν_R (9c):
+    z = ν_e + Sρ and τ_des,xy = −h_xy + m̂11(−(S + C)ν_e − S d − (λ_p + C S)ρ); z_r = r_e + c_ψψ_e
+    and N_des = −h_z − m̂33((c_ψ + c_r) r_e + (λ_ψ + c_r c_ψ)ψ_e). Along the model
+    ν̇ = M̂⁻¹(h + τ_c + b), ρ̇ = ν_e + d + r(ρ₂, −ρ₁), ḋ = r_e R(−ψ_e) J ν_R.
+    """
+    p = model.params
+    g = p.gains
+    s_gain = g.k + g.k1
+    c_xy = np.array([g.c_u, g.c_v])
+    m11, m33 = model.m11, model.m33
+    psi = eta[2]
+    psi_e = wrap_angle(psi - eta_r[2])
+    e = eta[:2] - eta_r[:2]
+    rot = rotation(psi)
+    rho = rot.T @ e
+    nu_e = nu - nu_r
+    rot_back = rotation(-psi_e)
+    d = nu_r[:2] - rot_back @ nu_r[:2]
+    z_xy = nu_e[:2] + s_gain * rho
+    z_r = nu_e[2] + g.c_psi * psi_e
+
+    h = model.hydro(nu)
+    load = h + tau_c if bias_b is None else h + tau_c + bias_b
+    nu_dot = load / np.array([m11, m11, m33])
+    tau_des = np.empty(3)
+    tau_des[:2] = -h[:2] + m11 * (
+        -(s_gain + c_xy) * nu_e[:2] - s_gain * d - (g.lambda_p + c_xy * s_gain) * rho
+    )
+    k_r, k_psi = g.c_psi + g.c_r, g.lambda_psi + g.c_r * g.c_psi
+    tau_des[2] = -h[2] - m33 * (k_r * nu_e[2] + k_psi * psi_e)
+
+    r = nu[2]
+    rho_dot = nu_e[:2] + d + r * np.array([rho[1], -rho[0]])
+    d_dot = nu_e[2] * (rot_back @ np.array([-nu_r[1], nu_r[0]]))
+    h_dot = model.hydro_jacobian(nu) @ nu_dot
+    tau_des_dot = np.empty(3)
+    tau_des_dot[:2] = -h_dot[:2] + m11 * (
+        -(s_gain + c_xy) * nu_dot[:2] - s_gain * d_dot - (g.lambda_p + c_xy * s_gain) * rho_dot
+    )
+    tau_des_dot[2] = -h_dot[2] - m33 * (k_r * nu_dot[2] + k_psi * nu_e[2])
+    if bias_b is not None:
+        tau_des -= bias_b
+        # b is constant in {I}: in {B} it turns with the platform, d/dt R3(ψ)ᵀ b = r·J'·b_B.
+        tau_des_dot[:2] -= r * np.array([bias_b[1], -bias_b[0]])
+
+    z = np.array([z_xy[0], z_xy[1], z_r])
+    zeta = z / np.array([m11, m11, m33])
+    z_dot = np.empty(3)
+    z_dot[:2] = nu_dot[:2] + s_gain * rho_dot
+    z_dot[2] = nu_dot[2] + g.c_psi * nu_e[2]
+    zeta_dot = z_dot / np.array([m11, m11, m33])
+    lyap = 0.5 * (g.lambda_p * rho @ rho + z_xy @ z_xy + g.lambda_psi * psi_e**2 + z_r**2)
+    return LawTerms(
+        error=np.array([e[0], e[1], psi_e]),
+        rho=rho,
+        z=z,
+        tau_des=tau_des,
+        tau_des_dot=tau_des_dot,
+        zeta=zeta,
+        zeta_dot=zeta_dot,
+        nu_dot=nu_dot,
+        lyapunov_pose=float(lyap),
+    )
+
+
+# ---------------------------------------------------------------- one controller sample
+
+
+@dataclass(frozen=True)
+class ControllerInputs:
+    """What the controller reads at a sample: measurements, actual τ_c, reference."""
+
+    pose_meas: NDArray[np.float64]
+    velocity_meas: NDArray[np.float64]
+    tau_c: NDArray[np.float64]
+    reference_pose: NDArray[np.float64]
+    reference_velocity: NDArray[np.float64]
+    gnss_ok: bool = True
+
+    def check(self) -> None:
+        """Raise :class:`InputError` naming every non-finite input."""
+        problems = [
+            Problem(f"{prefix}.{axis}", float(value), "must be finite")
+            for prefix, axes, values in (
+                ("pose_meas", ("x", "y", "psi"), self.pose_meas),
+                ("velocity_meas", ("u", "v", "r"), self.velocity_meas),
+                ("tau_c", ("Fx", "Fy", "Nz"), self.tau_c),
+                ("reference", ("x", "y", "psi"), self.reference_pose),
+                ("reference", ("u", "v", "r"), self.reference_velocity),
+            )
+            for axis, value in zip(axes, values, strict=True)
+            if not math.isfinite(value)
+        ]
+        if problems:
+            raise InputError(problems)
+
+
+@dataclass(frozen=True)
+class ControllerOutputs:
+    """What the controller publishes."""
+
+    tau_cmd: NDArray[np.float64]
+    error: NDArray[np.float64]
+    lyapunov: float
+    estimate: NDArray[np.float64]  # (x, y, ψ, u, v, r, b_x, b_y, b_n)
+
+
+@dataclass(frozen=True)
+class Filter:
+    """Filtered derivative s/(T s + 1), backward Euler: y_k = (T y_{k−1} + Δu)/(T + Δt)."""
+
+    u: NDArray[np.float64]
+    y: NDArray[np.float64]
+
+    @classmethod
+    def start(cls, u: NDArray[np.float64]) -> Filter:
+        """A filter resting at input ``u`` (derivative 0: no start-up kick)."""
+        return cls(u=u.copy(), y=np.zeros_like(u))
+
+    def update(self, u: NDArray[np.float64], time_constant: float, dt: float) -> Filter:
+        """The filter after input ``u`` a time ``dt`` after the previous one."""
+        y = (time_constant * self.y + (u - self.u)) / (time_constant + dt)
+        return Filter(u=u.copy(), y=y)
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """The controller's memory: derivative filters (case B), observer, last position fix."""
+
+    started: bool = False
+    force_rate: Filter | None = None  # p = τ̇_c
+    tau_des_rate: Filter | None = None  # τ̈_des
+    observer: ObserverState | None = None
+    last_fix: tuple[float, float] | None = None
+
+
+def controller_init() -> ControllerState:
+    """The state before the first sample: the filters start at the first inputs they see."""
+    return ControllerState()
+
+
+def _estimate(
+    model: ControllerModel, state: ControllerState, inputs: ControllerInputs, dt: float
+) -> tuple[ControllerState, NDArray[np.float64]]:
+    """The pose/velocity/bias the law uses: the observer's, or the measurements."""
+    if not model.params.observer:
+        return state, np.concatenate([inputs.pose_meas, inputs.velocity_meas, np.zeros(3)])
+    fix = (float(inputs.pose_meas[0]), float(inputs.pose_meas[1]))
+    # A repeated position is no new fix: a held GNSS output (dropout) is not fused again.
+    new_fix = inputs.gnss_ok and fix != state.last_fix
+    if state.observer is None:
+        obs = observer_init(model.observer, inputs.pose_meas, inputs.velocity_meas)
+    else:
+        obs = observer_step(
+            model.observer, state.observer, inputs.pose_meas, inputs.velocity_meas,
+            inputs.tau_c, dt, position_valid=new_fix,
+        )  # fmt: skip
+    return replace(state, observer=obs, last_fix=fix), obs.x.copy()
+
+
+def control_step(
+    model: ControllerModel, state: ControllerState, inputs: ControllerInputs, dt: float
+) -> tuple[ControllerState, ControllerOutputs]:
+    """One controller sample ``dt`` after the previous one: τ_cmd for the allocator (7c).
+
+    Raises
+    ------
+    InputError
+        If an input is not finite; nothing is returned and ``state`` is untouched.
+    """
+    inputs.check()
+    p = model.params
+    state, est = _estimate(model, state, inputs, dt)
+    bias_b = None
+    if p.observer and p.bias_feedforward:
+        rot = rotation(est[2])
+        bias_b = np.array([*(rot.T @ est[6:8]), est[8]])
+    terms = law(
+        model, est[:3], est[3:6], inputs.tau_c, inputs.reference_pose,
+        inputs.reference_velocity, bias_b,
+    )  # fmt: skip
+    z_f = inputs.tau_c - terms.tau_des
+    g = p.gains
+    c_f = np.array([g.c_Fx, g.c_Fy, g.c_Nz])
+    if isinstance(g, GainsA):
+        tau_cmd = inputs.tau_c + g.tau1 * (terms.tau_des_dot - terms.zeta - c_f * z_f)
+        lyap = terms.lyapunov_pose + 0.5 * float(z_f @ z_f)
+        return replace(state, started=True), ControllerOutputs(tau_cmd, terms.error, lyap, est)
+    t_d = p.derivative_filter_time
+    if state.force_rate is None or state.tau_des_rate is None:
+        force_rate, tau_des_rate = Filter.start(inputs.tau_c), Filter.start(terms.tau_des_dot)
+    else:
+        force_rate = state.force_rate.update(inputs.tau_c, t_d, dt)
+        tau_des_rate = state.tau_des_rate.update(terms.tau_des_dot, t_d, dt)
+    rate = force_rate.y
+    p_des = terms.tau_des_dot - terms.zeta - c_f * z_f
+    z_p = rate - p_des
+    z_f_dot = rate - terms.tau_des_dot
+    p_des_dot = tau_des_rate.y - terms.zeta_dot - c_f * z_f_dot
+    c_p = np.array([g.c_px, g.c_py, g.c_pz])
+    tau_cmd = inputs.tau_c + rate + g.tau2 * (p_des_dot - z_f - c_p * z_p)
+    lyap = terms.lyapunov_pose + 0.5 * float(z_f @ z_f + z_p @ z_p)
+    new_state = replace(state, started=True, force_rate=force_rate, tau_des_rate=tau_des_rate)
+    return new_state, ControllerOutputs(tau_cmd, terms.error, lyap, est)
