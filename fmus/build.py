@@ -14,6 +14,7 @@ Any failure raises :class:`BuildError` listing every problem.
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import shutil
 import sys
@@ -32,7 +33,7 @@ from pythonfmu.builder import FmuBuilder
 from .catalogue import CATALOGUE, FmuSpec
 from .fmi.osp import check_groups, osp_model_description, validate_osp_model_description
 
-__all__ = ["DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "verify_fmu"]
+__all__ = ["DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "main", "verify_fmu"]
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DEST = HERE.parent / "build" / "fmus"
@@ -216,8 +217,9 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
     problems += [f"fmpy validate: {p}" for p in validate_fmu(str(fmu))]
     md = read_model_description(str(fmu))
     variables = {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables}
-    problems += [f"variable {v.name} has no description" for v in md.modelVariables
-                 if not v.description]  # fmt: skip
+    problems += [
+        f"variable {v.name} has no description" for v in md.modelVariables if not v.description
+    ]
     if md.defaultExperiment is None:
         problems.append("no DefaultExperiment")
     for c in spec.contract:
@@ -261,3 +263,26 @@ def build_all(dest: Path | str = DEFAULT_DEST, only: Iterable[str] | None = None
                 old.unlink(missing_ok=True)
     dest.mkdir(parents=True, exist_ok=True)
     return [build_fmu(spec, dest) for spec in specs]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fmus.build [--dest DIR] [--only NAME ...]`` (what ``build_fmus.py`` runs)."""
+    parser = argparse.ArgumentParser(prog="build_fmus.py", description="Build the suite's FMUs.")
+    parser.add_argument(
+        "--dest", type=Path, default=DEFAULT_DEST, help=f"output folder (default: {DEFAULT_DEST})"
+    )
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="build only these FMUs")
+    args = parser.parse_args(argv)
+    try:
+        built = build_all(args.dest, args.only)
+    except (BuildError, ValueError) as err:
+        print(f"build failed: {err}", file=sys.stderr)
+        return 1
+    for fmu in built:
+        osp = fmu.with_name(f"{fmu.stem}_OspModelDescription.xml")
+        print(f"built {fmu} ({fmu.stat().st_size // 1024} KiB) and {osp.name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,7 +15,6 @@ object to RESULT: {"runs": [{"trajectory": [[values at t0], [after step 1], ...]
 
 from __future__ import annotations
 
-import gc
 import json
 import sys
 
@@ -127,7 +126,6 @@ def main(path: str, out: str) -> None:
                 teardown()
             except Exception as err:  # after a fatal status the FMU may refuse; keep going
                 LOG.append([r["run"].get("instance", "?"), -1, f"teardown: {err}"])
-    gc.collect()  # a reference-count slip in the FMU's C++ layer shows up here, as a crash
     result = {
         "runs": [
             {"trajectory": r["trajectory"], "error": r["error"], "failed_at": r["failed_at"]}

@@ -19,10 +19,18 @@ START_NU = np.array([0.1, -0.1, -0.01])
 ZERO3 = np.zeros(3)
 # Gains of the scale the spec names for a platform of this mass (scenarios.md, "tuned gains").
 TUNED = {
-    "gains_a.lambda_p": 0.005, "gains_a.k": 0.05, "gains_a.k1": 0.05, "gains_a.c_u": 0.2,
-    "gains_a.c_v": 0.2, "gains_a.lambda_psi": 0.01, "gains_a.c_psi": 0.1, "gains_a.c_r": 0.5,
-    "gains_a.c_Fx": 0.5, "gains_a.c_Fy": 0.5, "gains_a.c_Nz": 0.5,
-}  # fmt: skip
+    "gains_a.lambda_p": 0.005,
+    "gains_a.k": 0.05,
+    "gains_a.k1": 0.05,
+    "gains_a.c_u": 0.2,
+    "gains_a.c_v": 0.2,
+    "gains_a.lambda_psi": 0.01,
+    "gains_a.c_psi": 0.1,
+    "gains_a.c_r": 0.5,
+    "gains_a.c_Fx": 0.5,
+    "gains_a.c_Fy": 0.5,
+    "gains_a.c_Nz": 0.5,
+}
 
 
 def _model(**flat: object) -> bs.ControllerModel:
@@ -52,8 +60,9 @@ def test_analytic_derivatives_match_finite_differences(
     bias_i = np.array([3000.0, -2000.0, 40_000.0]) if with_bias else None
 
     def tau_c(t: float) -> np.ndarray:
-        return np.array([20e3 * math.sin(0.3 * t), 15e3 * math.cos(0.2 * t),
-                         4e5 * math.sin(0.1 * t)])  # fmt: skip
+        return np.array(
+            [20e3 * math.sin(0.3 * t), 15e3 * math.cos(0.2 * t), 4e5 * math.sin(0.1 * t)]
+        )
 
     def bias_b(psi: float) -> np.ndarray | None:
         if bias_i is None:
@@ -182,12 +191,24 @@ def test_constant_unmodelled_load_bounded_and_removed_by_observer() -> None:
 
 def test_heading_error_is_wrapped_and_turns_the_short_way() -> None:
     model = _model()
-    at = bs.law(model, np.array([0, 0, math.radians(179)]), ZERO3, ZERO3,
-                np.array([0, 0, math.radians(-179)]), ZERO3)  # fmt: skip
+    at = bs.law(
+        model,
+        np.array([0, 0, math.radians(179)]),
+        ZERO3,
+        ZERO3,
+        np.array([0, 0, math.radians(-179)]),
+        ZERO3,
+    )
     assert at.error[2] == pytest.approx(math.radians(-2.0), abs=1e-12)
     assert at.tau_des[2] > 0  # ψ increases through 180°: 2°, not 358°
-    same = bs.law(model, np.array([0, 0, math.radians(-1)]), ZERO3, ZERO3,
-                  np.array([0, 0, math.radians(1)]), ZERO3)  # fmt: skip
+    same = bs.law(
+        model,
+        np.array([0, 0, math.radians(-1)]),
+        ZERO3,
+        ZERO3,
+        np.array([0, 0, math.radians(1)]),
+        ZERO3,
+    )
     np.testing.assert_allclose(at.tau_des, same.tau_des, rtol=1e-12)
 
 
@@ -203,12 +224,24 @@ load3 = st.tuples(force, force, st.floats(-5e6, 5e6)).map(np.array)
 
 
 @settings(max_examples=60, deadline=None)
-@given(eta=vec3, nu=vel3, tau=load3, eta_r=vec3, nu_r=vel3, variant=st.sampled_from([1, 2]),
-       observer=st.sampled_from([0, 1]))  # fmt: skip
+@given(
+    eta=vec3,
+    nu=vel3,
+    tau=load3,
+    eta_r=vec3,
+    nu_r=vel3,
+    variant=st.sampled_from([1, 2]),
+    observer=st.sampled_from([0, 1]),
+)
 def test_outputs_finite_and_inputs_untouched(
-    eta: np.ndarray, nu: np.ndarray, tau: np.ndarray, eta_r: np.ndarray, nu_r: np.ndarray,
-    variant: int, observer: int,
-) -> None:  # fmt: skip
+    eta: np.ndarray,
+    nu: np.ndarray,
+    tau: np.ndarray,
+    eta_r: np.ndarray,
+    nu_r: np.ndarray,
+    variant: int,
+    observer: int,
+) -> None:
     model = _model(variant=variant, observer=observer)
     copies = [a.copy() for a in (eta, nu, tau, eta_r, nu_r)]
     state = bs.controller_init()
@@ -226,14 +259,19 @@ def test_outputs_finite_and_inputs_untouched(
 @settings(max_examples=60, deadline=None)
 @given(eta=vec3, nu=vel3, tau=load3, nu_r=vel3, alpha=angle, variant=st.sampled_from([1, 2]))
 def test_law_is_equivariant_under_rotation_about_the_target(
-    eta: np.ndarray, nu: np.ndarray, tau: np.ndarray, nu_r: np.ndarray, alpha: float,
+    eta: np.ndarray,
+    nu: np.ndarray,
+    tau: np.ndarray,
+    nu_r: np.ndarray,
+    alpha: float,
     variant: int,
-) -> None:  # fmt: skip
+) -> None:
     """Rotating positions and headings about the target changes nothing in {B}."""
     model = _model(variant=variant)
     target = np.array([12.0, -7.0, 0.3])
-    turned_eta = np.array([*(target[:2] + rotation(alpha) @ (eta[:2] - target[:2])),
-                           eta[2] + alpha])  # fmt: skip
+    turned_eta = np.array(
+        [*(target[:2] + rotation(alpha) @ (eta[:2] - target[:2])), eta[2] + alpha]
+    )
     turned_target = np.array([*target[:2], target[2] + alpha])
     a = bs.law(model, eta, nu, tau, target, nu_r)
     b = bs.law(model, turned_eta, nu, tau, turned_target, nu_r)
@@ -248,12 +286,24 @@ def test_law_is_equivariant_under_rotation_about_the_target(
 
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("variant", 3), ("variant", 0), ("gains_a.k", 0.0), ("gains_b.c_px", -1.0),
-     ("gains_a.tau1", 0.0), ("gains_b.tau2", -0.7), ("gains_a.lambda_p", 0.0),
-     ("mass_error", -1.0), ("mass_error", math.nan), ("m11", 0.0), ("m33", -1.0),
-     ("derivative_filter_time", 0.0), ("observer", 2), ("ekf.position_std", 0.0),
-     ("gains_b.c_psi", math.inf)],
-)  # fmt: skip
+    [
+        ("variant", 3),
+        ("variant", 0),
+        ("gains_a.k", 0.0),
+        ("gains_b.c_px", -1.0),
+        ("gains_a.tau1", 0.0),
+        ("gains_b.tau2", -0.7),
+        ("gains_a.lambda_p", 0.0),
+        ("mass_error", -1.0),
+        ("mass_error", math.nan),
+        ("m11", 0.0),
+        ("m33", -1.0),
+        ("derivative_filter_time", 0.0),
+        ("observer", 2),
+        ("ekf.position_std", 0.0),
+        ("gains_b.c_psi", math.inf),
+    ],
+)
 def test_bad_parameters_are_refused_naming_them(name: str, value: float) -> None:
     with pytest.raises(ParameterError) as info:
         from_flat(bs.ControllerParams, {name: value})

@@ -187,10 +187,16 @@ def test_many_instances_of_every_fmu_in_one_process(fmu_dir: Path, tmp_path: Pat
     """pythonfmu 0.7 loses a reference to the entry module's dict per instance (see build.py):
     without the pin in the entry module the second instance of an FMU crashes the host."""
     runs = [
-        {"fmu": str(fmu_dir / f"{spec.model_name}.fmu"), "instance": f"{spec.model_name}{i}",
-         "steps": 3, "step_size": H, "outputs": []}
-        for spec in CATALOGUE for i in range(4)
-    ]  # fmt: skip
+        {
+            "fmu": str(fmu_dir / f"{spec.model_name}.fmu"),
+            "instance": f"{spec.model_name}{i}",
+            "steps": 3,
+            "step_size": H,
+            "outputs": [],
+        }
+        for spec in CATALOGUE
+        for i in range(4)
+    ]
     result = run_fmus(runs, tmp_path)
     assert [r["error"] for r in result["runs"]] == [None] * len(runs)
     assert all(len(r["trajectory"]) == 4 for r in result["runs"])
@@ -207,6 +213,6 @@ def test_failed_instances_are_freed_safely(fmu_dir: Path, tmp_path: Path) -> Non
          "steps": 1, "step_size": H, "outputs": ["tau_cmd.Fx"]},
         {"fmu": fmu, "instance": "refused", "events": nan_at_2, "steps": 6, "step_size": H,
          "outputs": ["tau_cmd.Fx"], "continue_on_error": True},
-    ], tmp_path)  # fmt: skip  # the runner frees both, then runs gc.collect()
+    ], tmp_path)  # fmt: skip
     assert [r["failed_at"] for r in result["runs"]] == [0, 3]
     assert len(result["runs"][1]["trajectory"]) == 7

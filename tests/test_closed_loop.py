@@ -46,8 +46,12 @@ def station_keeping() -> dict[str, closed_loop.LoopResult]:
     allocator = {"tul.enabled": True}
     return {
         "plain": _run({}, controller, allocator, 600.0),
-        "dropout": _run({"gnss_dropout.start": 300.0, "gnss_dropout.duration": 30.0},
-                        controller, allocator, 600.0),
+        "dropout": _run(
+            {"gnss_dropout.start": 300.0, "gnss_dropout.duration": 30.0},
+            controller,
+            allocator,
+            600.0,
+        ),
     }
 
 

@@ -21,13 +21,18 @@ from .conftest import ROOT, run_fmus
 
 H = 0.05
 STEPS = 120
-INPUTS = [f"pose_meas.{a}" for a in ("x", "y", "psi")] + [
-    f"velocity_meas.{a}" for a in ("u", "v", "r")] + [
-    f"tau_c.{a}" for a in ("Fx", "Fy", "Nz")] + [
-    f"reference.{a}" for a in ("x", "y", "psi", "u", "v", "r")]  # fmt: skip
-OUTPUTS = [f"tau_cmd.{a}" for a in ("Fx", "Fy", "Nz")] + [
-    f"error.{a}" for a in ("x", "y", "psi")] + ["lyapunov"] + [
-    f"estimate.{a}" for a in ("x", "y", "psi", "u", "v", "r", "bx", "by", "bn")]  # fmt: skip
+INPUTS = (
+    [f"pose_meas.{a}" for a in ("x", "y", "psi")]
+    + [f"velocity_meas.{a}" for a in ("u", "v", "r")]
+    + [f"tau_c.{a}" for a in ("Fx", "Fy", "Nz")]
+    + [f"reference.{a}" for a in ("x", "y", "psi", "u", "v", "r")]
+)
+OUTPUTS = (
+    [f"tau_cmd.{a}" for a in ("Fx", "Fy", "Nz")]
+    + [f"error.{a}" for a in ("x", "y", "psi")]
+    + ["lyapunov"]
+    + [f"estimate.{a}" for a in ("x", "y", "psi", "u", "v", "r", "bx", "by", "bn")]
+)
 CASES = {
     "paper-a": {},
     "paper-b": {"variant": 2},
@@ -147,11 +152,18 @@ def test_built_fmu_matches_numerics(fmu_dir: Path, tmp_path: Path) -> None:
     rows = input_sequence()
     fmu = str(fmu_dir / "BacksteppingController.fmu")
     runs = [
-        {"fmu": fmu, "instance": case, "parameters": CASES[case],
-         "inputs": dict(zip(INPUTS, map(float, rows[0]), strict=True)),
-         "events": _events(rows), "steps": STEPS, "step_size": H, "outputs": OUTPUTS}
+        {
+            "fmu": fmu,
+            "instance": case,
+            "parameters": CASES[case],
+            "inputs": dict(zip(INPUTS, map(float, rows[0]), strict=True)),
+            "events": _events(rows),
+            "steps": STEPS,
+            "step_size": H,
+            "outputs": OUTPUTS,
+        }
         for case in sorted(CASES)
-    ]  # fmt: skip
+    ]
     result = run_fmus(runs, tmp_path)
     for case, run in zip(sorted(CASES), result["runs"], strict=True):
         assert run["error"] is None, run["error"]
@@ -166,12 +178,28 @@ def test_built_fmu_refuses_bad_input(fmu_dir: Path, tmp_path: Path) -> None:
     rows = input_sequence(4)
     events = _events(rows)
     events[2][1] = {**events[2][1], "pose_meas.y": float("nan")}
-    result = run_fmus([
-        {"fmu": fmu, "instance": "bad_params", "parameters": {"variant": 0, "gains_b.tau2": -1.0},
-         "steps": 1, "step_size": H, "outputs": OUTPUTS},
-        {"fmu": fmu, "instance": "bad_input", "events": events, "steps": 4, "step_size": H,
-         "outputs": OUTPUTS, "continue_on_error": True},
-    ], tmp_path)  # fmt: skip
+    result = run_fmus(
+        [
+            {
+                "fmu": fmu,
+                "instance": "bad_params",
+                "parameters": {"variant": 0, "gains_b.tau2": -1.0},
+                "steps": 1,
+                "step_size": H,
+                "outputs": OUTPUTS,
+            },
+            {
+                "fmu": fmu,
+                "instance": "bad_input",
+                "events": events,
+                "steps": 4,
+                "step_size": H,
+                "outputs": OUTPUTS,
+                "continue_on_error": True,
+            },
+        ],
+        tmp_path,
+    )
     bad_params, bad_input = result["runs"]
     assert bad_params["failed_at"] == 0
     logged = {(inst, m) for inst, _, m in result["log"]}

@@ -14,8 +14,12 @@ _BIAS = (("bx", "N", "x"), ("by", "N", "y"), ("bn", "N.m", "z"))
 def controller() -> FmuSpec:
     """The backstepping controller, case A and B, with its optional observer."""
     contract: list[Contract] = []
-    for prefix, axes in (("pose_meas", PLANAR), ("velocity_meas", BODY), ("tau_c", LOAD),
-                         ("reference", PLANAR + BODY)):  # fmt: skip
+    for prefix, axes in (
+        ("pose_meas", PLANAR),
+        ("velocity_meas", BODY),
+        ("tau_c", LOAD),
+        ("reference", PLANAR + BODY),
+    ):
         contract += vector(prefix, axes, "input")
     for prefix, axes in (("tau_cmd", LOAD), ("error", PLANAR), ("estimate", PLANAR + BODY)):
         contract += vector(prefix, axes, "output")

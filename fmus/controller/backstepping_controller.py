@@ -40,25 +40,40 @@ class BacksteppingController(SuiteSlave):
     def interface(cls) -> list[Var]:
         return (
             vector_vars("pose_meas", _POSE, "input", "measured pose in {{I}}: {axis}", _POSE_UNITS)
-            + vector_vars("velocity_meas", _VEL, "input", "measured body velocity: {axis}",
-                          _VEL_UNITS)
-            + vector_vars("tau_c", _LOAD, "input", "actual control load on G, {{B}}: {axis}",
-                          _LOAD_UNITS)
-            + vector_vars("reference", _POSE, "input", "reference pose in {{I}} (target): {axis}",
-                          _POSE_UNITS)
-            + vector_vars("reference", _VEL, "input", "reference body velocity: {axis}",
-                          _VEL_UNITS)
-            + [Var("gnss_ok", bool, "input", "GNSS position valid (observer fuses it)",
-                   start=True)]
-            + vector_vars("tau_cmd", _LOAD, "output",
-                          "commanded load tau_c,des to the allocator (7c): {axis}", _LOAD_UNITS)
-            + vector_vars("error", _POSE, "output",
-                          "tracking error (psi_e wrapped to (-pi, pi]): {axis}", _POSE_UNITS)
+            + vector_vars(
+                "velocity_meas", _VEL, "input", "measured body velocity: {axis}", _VEL_UNITS
+            )
+            + vector_vars(
+                "tau_c", _LOAD, "input", "actual control load on G, {{B}}: {axis}", _LOAD_UNITS
+            )
+            + vector_vars(
+                "reference", _POSE, "input", "reference pose in {{I}} (target): {axis}", _POSE_UNITS
+            )
+            + vector_vars("reference", _VEL, "input", "reference body velocity: {axis}", _VEL_UNITS)
+            + [Var("gnss_ok", bool, "input", "GNSS position valid (observer fuses it)", start=True)]
+            + vector_vars(
+                "tau_cmd",
+                _LOAD,
+                "output",
+                "commanded load tau_c,des to the allocator (7c): {axis}",
+                _LOAD_UNITS,
+            )
+            + vector_vars(
+                "error",
+                _POSE,
+                "output",
+                "tracking error (psi_e wrapped to (-pi, pi]): {axis}",
+                _POSE_UNITS,
+            )
             + [Var("lyapunov", float, "output", "Lyapunov function V_f of (34), diagnostics")]
-            + vector_vars("estimate", _ESTIMATE, "output",
-                          "pose, velocity and bias the law uses (observer, or measurement): "
-                          "{axis}", _ESTIMATE_UNITS)
-        )  # fmt: skip
+            + vector_vars(
+                "estimate",
+                _ESTIMATE,
+                "output",
+                "pose, velocity and bias the law uses (observer, or measurement): {axis}",
+                _ESTIMATE_UNITS,
+            )
+        )
 
     def _inputs(self) -> bs.ControllerInputs:
         return bs.ControllerInputs(

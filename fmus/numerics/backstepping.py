@@ -361,9 +361,14 @@ def _estimate(
         obs = observer_init(model.observer, inputs.pose_meas, inputs.velocity_meas)
     else:
         obs = observer_step(
-            model.observer, state.observer, inputs.pose_meas, inputs.velocity_meas,
-            inputs.tau_c, dt, position_valid=new_fix,
-        )  # fmt: skip
+            model.observer,
+            state.observer,
+            inputs.pose_meas,
+            inputs.velocity_meas,
+            inputs.tau_c,
+            dt,
+            position_valid=new_fix,
+        )
     return replace(state, observer=obs, last_fix=fix), obs.x.copy()
 
 
@@ -385,9 +390,14 @@ def control_step(
         rot = rotation(est[2])
         bias_b = np.array([*(rot.T @ est[6:8]), est[8]])
     terms = law(
-        model, est[:3], est[3:6], inputs.tau_c, inputs.reference_pose,
-        inputs.reference_velocity, bias_b,
-    )  # fmt: skip
+        model,
+        est[:3],
+        est[3:6],
+        inputs.tau_c,
+        inputs.reference_pose,
+        inputs.reference_velocity,
+        bias_b,
+    )
     z_f = inputs.tau_c - terms.tau_des
     g = p.gains
     c_f = np.array([g.c_Fx, g.c_Fy, g.c_Nz])

@@ -58,17 +58,40 @@ def simulate(
     ref_pose, ref_vel = np.array(reference, dtype=float), np.zeros(3)
     thrust_cmd, angle_cmd = np.zeros(3), np.zeros(3)
 
-    rec = {name: np.zeros((n + 1, k)) for name, k in (
-        ("pose", 3), ("velocity", 3), ("pose_meas", 3), ("estimate", 9), ("tau_cmd", 3),
-        ("thrust_cmd", 3), ("thrust", 3), ("tul_p", 1), ("energy", 3))}  # fmt: skip
+    rec = {
+        name: np.zeros((n + 1, k))
+        for name, k in (
+            ("pose", 3),
+            ("velocity", 3),
+            ("pose_meas", 3),
+            ("estimate", 9),
+            ("tau_cmd", 3),
+            ("thrust_cmd", 3),
+            ("thrust", 3),
+            ("tul_p", 1),
+            ("energy", 3),
+        )
+    }
     gnss = np.zeros(n + 1, dtype=bool)
 
-    def record(k: int, o: plant.PlantOutputs, est: NDArray[np.float64], tau: NDArray[np.float64],
-               tul_p: float) -> None:  # fmt: skip
-        for name, value in (("pose", o.pose), ("velocity", o.velocity),
-                            ("pose_meas", o.pose_meas), ("estimate", est), ("tau_cmd", tau),
-                            ("thrust_cmd", thrust_cmd), ("thrust", o.jet_thrust),
-                            ("tul_p", tul_p), ("energy", o.energy)):  # fmt: skip
+    def record(
+        k: int,
+        o: plant.PlantOutputs,
+        est: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        tul_p: float,
+    ) -> None:
+        for name, value in (
+            ("pose", o.pose),
+            ("velocity", o.velocity),
+            ("pose_meas", o.pose_meas),
+            ("estimate", est),
+            ("tau_cmd", tau),
+            ("thrust_cmd", thrust_cmd),
+            ("thrust", o.jet_thrust),
+            ("tul_p", tul_p),
+            ("energy", o.energy),
+        ):
             rec[name][k] = value
         gnss[k] = o.gnss_ok
 

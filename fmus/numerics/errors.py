@@ -27,6 +27,9 @@ class ParameterError(ValueError):
         lines = "\n".join(f"  - {p}" for p in self.problems)
         super().__init__(f"{len(self.problems)} invalid parameter(s):\n{lines}")
 
+    def __reduce__(self) -> tuple[type, tuple[list[Problem]]]:
+        return type(self), (self.problems,)  # picklable: rebuilt from its problems
+
 
 class InputError(ValueError):
     """A non-finite input at a step; the state it was given is left as it was."""
@@ -34,3 +37,6 @@ class InputError(ValueError):
     def __init__(self, problems: list[Problem]) -> None:
         self.problems = list(problems)
         super().__init__("non-finite input: " + "; ".join(str(p) for p in self.problems))
+
+    def __reduce__(self) -> tuple[type, tuple[list[Problem]]]:
+        return type(self), (self.problems,)

@@ -37,9 +37,12 @@ class ObserverParams(ParamSet):
         1.0 / math.sqrt(3.0), unit="m", gt=0.0, doc="GNSS position noise std (uniform ±1 m)"
     )
     heading_std: float = param(
-        _DEG / math.sqrt(3.0), unit="rad", gt=0.0, display_unit="deg",
+        _DEG / math.sqrt(3.0),
+        unit="rad",
+        gt=0.0,
+        display_unit="deg",
         doc="heading noise std (uniform ±1 deg)",
-    )  # fmt: skip
+    )
     velocity_std: float = param(0.05, unit="m/s", gt=0.0, doc="Doppler u, v noise std")
     yaw_rate_std: float = param(
         0.1 * _DEG, unit="rad/s", gt=0.0, display_unit="deg/s", doc="gyro noise std"
@@ -114,10 +117,19 @@ class ObserverModel:
         """Spectral densities of the process noise, diagonal of Q (per second)."""
         p = self.params
         q_b = 2.0 / p.bias_time_constant
-        return np.array([
-            0.0, 0.0, 0.0, p.accel_noise**2, p.accel_noise**2, p.yaw_accel_noise**2,
-            q_b * p.bias_std**2, q_b * p.bias_std**2, q_b * p.bias_moment_std**2,
-        ])  # fmt: skip
+        return np.array(
+            [
+                0.0,
+                0.0,
+                0.0,
+                p.accel_noise**2,
+                p.accel_noise**2,
+                p.yaw_accel_noise**2,
+                q_b * p.bias_std**2,
+                q_b * p.bias_std**2,
+                q_b * p.bias_moment_std**2,
+            ]
+        )
 
 
 @dataclass(frozen=True)
@@ -136,10 +148,22 @@ def observer_init(
     p = model.params
     x = np.concatenate([pose, velocity, np.zeros(3)])
     x[2] = wrap_angle(x[2])
-    var = np.array([
-        p.position_std, p.position_std, p.heading_std, p.velocity_std, p.velocity_std,
-        p.yaw_rate_std, p.bias_std, p.bias_std, p.bias_moment_std,
-    ]) ** 2  # fmt: skip
+    var = (
+        np.array(
+            [
+                p.position_std,
+                p.position_std,
+                p.heading_std,
+                p.velocity_std,
+                p.velocity_std,
+                p.yaw_rate_std,
+                p.bias_std,
+                p.bias_std,
+                p.bias_moment_std,
+            ]
+        )
+        ** 2
+    )
     return ObserverState(x=x, P=np.diag(var), tau_c=np.zeros(3))
 
 

@@ -36,34 +36,90 @@ class VerenikiPlant(SuiteSlave):
     @classmethod
     def interface(cls) -> list[Var]:
         return (
-            vector_vars("jet_thrust_cmd", JETS, "input",
-                        "commanded thrust of jet {axis} (saturated to [0, thrust_max])", "N")
-            + vector_vars("jet_angle_cmd", JETS, "input",
-                          "commanded angle of jet {axis} (it turns the short way)", "rad")
+            vector_vars(
+                "jet_thrust_cmd",
+                JETS,
+                "input",
+                "commanded thrust of jet {axis} (saturated to [0, thrust_max])",
+                "N",
+            )
+            + vector_vars(
+                "jet_angle_cmd",
+                JETS,
+                "input",
+                "commanded angle of jet {axis} (it turns the short way)",
+                "rad",
+            )
             + vector_vars("pose", _POSE, "output", "true pose of G in {{I}}: {axis}", _POSE_UNITS)
-            + vector_vars("velocity", _VEL, "output", "true body velocity in {{B}}: {axis}",
-                          _VEL_UNITS)
-            + vector_vars("pose_meas", _POSE, "output",
-                          "measured pose (GNSS, compass; noisy): {axis}", _POSE_UNITS)
-            + vector_vars("velocity_meas", _VEL, "output",
-                          "measured body velocity (Doppler, gyro): {axis}", _VEL_UNITS)
-            + [Var("gnss_ok", bool, "output", "GNSS position valid (false during a dropout)",
-                   start=True)]
+            + vector_vars(
+                "velocity", _VEL, "output", "true body velocity in {{B}}: {axis}", _VEL_UNITS
+            )
+            + vector_vars(
+                "pose_meas",
+                _POSE,
+                "output",
+                "measured pose (GNSS, compass; noisy): {axis}",
+                _POSE_UNITS,
+            )
+            + vector_vars(
+                "velocity_meas",
+                _VEL,
+                "output",
+                "measured body velocity (Doppler, gyro): {axis}",
+                _VEL_UNITS,
+            )
+            + [
+                Var(
+                    "gnss_ok",
+                    bool,
+                    "output",
+                    "GNSS position valid (false during a dropout)",
+                    start=True,
+                )
+            ]
             + vector_vars("jet_thrust", JETS, "output", "actual thrust of jet {axis}", "N")
-            + vector_vars("jet_angle", JETS, "output",
-                          "actual angle of jet {axis}, in (-pi, pi]", "rad")
-            + vector_vars("jet_ok", JETS, "output",
-                          "jet {axis} available (false after its failure)", kind=bool)
-            + vector_vars("tau_c", _LOAD, "output",
-                          "actual control load of the jets on G, {{B}}: {axis}", _LOAD_UNITS)
-            + vector_vars("tau_env", _LOAD, "output", "wind + wave-drift load on G, {{B}}: {axis}",
-                          _LOAD_UNITS)
-            + [Var("energy.thrust_squared", float, "output",
-                   "integral of sum J_i^2 dt (Table I)", "N2.s"),
-               Var("energy.thrust_impulse", float, "output", "integral of sum J_i dt", "N.s"),
-               Var("energy.propulsion", float, "output",
-                   "ideal jet energy, integral of sum J_i^1.5 / sqrt(2 rho A_n) dt", "J")]
-        )  # fmt: skip
+            + vector_vars(
+                "jet_angle", JETS, "output", "actual angle of jet {axis}, in (-pi, pi]", "rad"
+            )
+            + vector_vars(
+                "jet_ok",
+                JETS,
+                "output",
+                "jet {axis} available (false after its failure)",
+                kind=bool,
+            )
+            + vector_vars(
+                "tau_c",
+                _LOAD,
+                "output",
+                "actual control load of the jets on G, {{B}}: {axis}",
+                _LOAD_UNITS,
+            )
+            + vector_vars(
+                "tau_env",
+                _LOAD,
+                "output",
+                "wind + wave-drift load on G, {{B}}: {axis}",
+                _LOAD_UNITS,
+            )
+            + [
+                Var(
+                    "energy.thrust_squared",
+                    float,
+                    "output",
+                    "integral of sum J_i^2 dt (Table I)",
+                    "N2.s",
+                ),
+                Var("energy.thrust_impulse", float, "output", "integral of sum J_i dt", "N.s"),
+                Var(
+                    "energy.propulsion",
+                    float,
+                    "output",
+                    "ideal jet energy, integral of sum J_i^1.5 / sqrt(2 rho A_n) dt",
+                    "J",
+                ),
+            ]
+        )
 
     def setup(self, start_time: float) -> None:
         params = self.parameters(plant.PlantParams)

@@ -6,13 +6,14 @@ it was.
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pytest
 
-from fmus.numerics.errors import InputError, ParameterError
+from fmus.numerics.errors import InputError, ParameterError, Problem
 from fmus.numerics.parameters import from_flat
 from fmus.numerics.plant import PlantModel, PlantParams, initial_state, step
 
@@ -84,9 +85,9 @@ BAD_VALUES = [
 
 @pytest.mark.parametrize("build", BUILDERS)
 @pytest.mark.parametrize(("name", "value", "allowed"), BAD_VALUES)
-def test_bad_value_is_a_parameter_error_naming_it(build: Callable[[dict[str, Any]], object],
-                                                  name: str, value: object,
-                                                  allowed: str) -> None:
+def test_bad_value_is_a_parameter_error_naming_it(
+    build: Callable[[dict[str, Any]], object], name: str, value: object, allowed: str
+) -> None:
     with pytest.raises(ParameterError) as info:
         build({name: value})
     err = info.value
@@ -108,8 +109,14 @@ def test_unknown_parameter_name(build: Callable[[dict[str, Any]], object]) -> No
 
 @pytest.mark.parametrize("build", BUILDERS)
 def test_several_bad_values_are_all_listed(build: Callable[[dict[str, Any]], object]) -> None:
-    bad = {"mass": -1.0, "tau_thrust": 0.0, "noise.position": -1.0, "wind.direction": NAN,
-           "thrust_max": INF, "jet_fail_time.B": NAN}
+    bad = {
+        "mass": -1.0,
+        "tau_thrust": 0.0,
+        "noise.position": -1.0,
+        "wind.direction": NAN,
+        "thrust_max": INF,
+        "jet_fail_time.B": NAN,
+    }
     with pytest.raises(ParameterError) as info:
         build(bad)
     assert sorted(p.name for p in info.value.problems) == sorted(bad)
@@ -119,11 +126,14 @@ def test_several_bad_values_are_all_listed(build: Callable[[dict[str, Any]], obj
         assert f"{name} = {value!r}: must be" in msg
 
 
-@pytest.mark.parametrize(("values", "name", "allowed"), [
-    ({"jet_thrust0.B": 25_000.0}, "jet_thrust0.B", "<= thrust_max = 20000"),
-    ({"wind.f_min": 0.5, "wind.f_max": 0.1}, "wind.f_max", "> wind.f_min = 0.5"),
-    ({"max_step": 2.0}, "max_step", "<= min(tau_thrust, tau_angle) = 1"),
-])
+@pytest.mark.parametrize(
+    ("values", "name", "allowed"),
+    [
+        ({"jet_thrust0.B": 25_000.0}, "jet_thrust0.B", "<= thrust_max = 20000"),
+        ({"wind.f_min": 0.5, "wind.f_max": 0.1}, "wind.f_max", "> wind.f_min = 0.5"),
+        ({"max_step": 2.0}, "max_step", "<= min(tau_thrust, tau_angle) = 1"),
+    ],
+)
 def test_cross_parameter_rules(values: dict[str, Any], name: str, allowed: str) -> None:
     with pytest.raises(ParameterError) as info:
         PlantParams().replace(**values)
@@ -139,8 +149,10 @@ def test_unknown_name_and_bad_value_are_listed_together() -> None:
     assert sorted(p.name for p in info.value.problems) == ["mass", "wind.sped"]
 
 
-@pytest.mark.parametrize(("name", "value"), [("seed", NAN), ("seed", INF),
-                                             ("wind.components", NAN), ("wind.components", -INF)])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("seed", NAN), ("seed", INF), ("wind.components", NAN), ("wind.components", -INF)],
+)
 def test_non_finite_integer_parameter_is_a_parameter_error(name: str, value: float) -> None:
     with pytest.raises(ParameterError, match=name.replace(".", r"\.")):
         PlantParams().replace(**{name: value})
@@ -160,15 +172,22 @@ def test_integral_float_for_integer_parameter_is_rejected_or_usable(name: str) -
 # ---------------------------------------------------------------- bad commands
 
 
-@pytest.mark.parametrize(("thrust", "angle", "names"), [
-    ([0.0, NAN, 0.0], [0.0, 0.0, 0.0], ["jet_thrust_cmd.B"]),
-    ([INF, 0.0, 0.0], [0.0, 0.0, 0.0], ["jet_thrust_cmd.A"]),
-    ([0.0, 0.0, 0.0], [0.0, 0.0, -INF], ["jet_angle_cmd.C"]),
-    ([0.0, 0.0, -INF], [NAN, 0.0, INF], ["jet_thrust_cmd.C", "jet_angle_cmd.A",
-                                          "jet_angle_cmd.C"]),
-])
+@pytest.mark.parametrize(
+    ("thrust", "angle", "names"),
+    [
+        ([0.0, NAN, 0.0], [0.0, 0.0, 0.0], ["jet_thrust_cmd.B"]),
+        ([INF, 0.0, 0.0], [0.0, 0.0, 0.0], ["jet_thrust_cmd.A"]),
+        ([0.0, 0.0, 0.0], [0.0, 0.0, -INF], ["jet_angle_cmd.C"]),
+        (
+            [0.0, 0.0, -INF],
+            [NAN, 0.0, INF],
+            ["jet_thrust_cmd.C", "jet_angle_cmd.A", "jet_angle_cmd.C"],
+        ),
+    ],
+)
 def test_non_finite_command_is_an_input_error_and_the_state_is_kept(
-        thrust: list[float], angle: list[float], names: list[str]) -> None:
+    thrust: list[float], angle: list[float], names: list[str]
+) -> None:
     model = PlantModel.from_params(PlantParams())
     rng = np.random.default_rng(1)
     state = initial_state(model, 0.0, rng)
@@ -199,3 +218,15 @@ def test_step_backwards_in_time_is_a_value_error() -> None:
     state = step(model, initial_state(model, 0.0, rng), np.zeros(3), np.zeros(3), 1.0, rng)
     with pytest.raises(ValueError, match="before the state's time"):
         step(model, state, np.zeros(3), np.zeros(3), 0.5, rng)
+
+
+def test_errors_survive_pickling() -> None:
+    """Sweeps raise these in worker processes: the parent must get the same problems back."""
+    for err in (
+        ParameterError([Problem("mass", -1.0, "must be > 0")]),
+        InputError([Problem("jet_thrust_cmd.A", float("inf"), "must be finite")]),
+    ):
+        back = pickle.loads(pickle.dumps(err))
+        assert type(back) is type(err)
+        assert back.problems == err.problems
+        assert str(back) == str(err)
