@@ -1,0 +1,183 @@
+"""``vereniki-cosim`` (also ``python -m orchestrator``): build, list, run, compare.
+
+Exit status: 0 on success, 1 when a run fails, 2 for a user mistake (bad scenario or options).
+A user mistake prints one message listing every problem, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .report import TableOneRow, format_table_one
+from .run import RunError, run_scenario
+from .scenario import ScenarioError, builtin_scenarios, load_scenario
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["main"]
+
+PAPER_CASES = (("A", "paper-a", "paper-a-tul"), ("B", "paper-b", "paper-b-tul"))
+
+
+def _value(text: str) -> Any:
+    """A ``--set`` value as TOML would read it (1, 0.5, true, "text"); bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _overrides(
+    pairs: Sequence[str], algorithm: str | None, duration: float | None = None
+) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or "." not in key:
+            raise ScenarioError("--set", [(pair, "expected instance.variable=value")])
+        out[key.strip()] = _value(value.strip())
+    if algorithm:
+        out["algorithm"] = algorithm
+    if duration is not None:
+        out["duration"] = duration
+    return out
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    cmd = [sys.executable, "-m", "fmus.build"] + (["--dest", str(args.dest)] if args.dest else [])
+    return subprocess.run(cmd, check=False).returncode
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    for name, path in builtin_scenarios().items():
+        title = tomllib.loads(path.read_text()).get("title", "")
+        print(f"{name:22s} {title}")
+    return 0
+
+
+def _print_metrics(result: Any) -> None:
+    m = result.metrics
+    entry = "never" if m.entry_time is None else f"{m.entry_time:.1f} s"
+    energy = (
+        "not recorded"
+        if m.energy_thrust_squared_kN2s is None
+        else (f"{m.energy_thrust_squared_kN2s:.4g} kN²·s")
+    )
+    weak = ", ".join(m.weak_reasons) if m.weak_positioning else "no"
+    print(f"run folder: {result.run_dir}")
+    print(
+        f"energy {energy} | entry {entry} | weak positioning: "
+        f"{weak} | wall {result.wall_time:.1f} s"
+    )
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    overrides = _overrides(args.set or [], args.algorithm, args.duration)
+    scenario = load_scenario(args.scenario, overrides=overrides)
+    result = run_scenario(scenario, out=args.out, progress=not args.quiet)
+    if not args.quiet:
+        _print_metrics(result)
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    rows = []
+    for case, plain, tul in PAPER_CASES:
+        results = []
+        for name in (plain, tul):
+            out = Path(args.out) / name if args.out else None
+            result = run_scenario(name, out=out, progress=not args.quiet)
+            if not args.quiet:
+                _print_metrics(result)
+            results.append(result.metrics)
+        rows.append(
+            TableOneRow(
+                case,
+                results[0].energy_thrust_squared_kN2s,
+                results[1].energy_thrust_squared_kN2s,
+                results[0].weak_positioning,
+                results[1].weak_positioning,
+            )
+        )
+    print(format_table_one(rows))
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    # SUPPRESS: an option given before or after the command is kept either way
+    common.add_argument(
+        "-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="print only errors"
+    )
+    common.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="log the FMUs' messages",
+    )
+    parser = argparse.ArgumentParser(
+        prog="vereniki-cosim", description=__doc__.splitlines()[0], parents=[common]
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser(
+        "build", parents=[common], help="build the FMUs (same as python build_fmus.py)"
+    )
+    p.add_argument("--dest", type=Path, help="output folder (default build/fmus)")
+    p.set_defaults(func=_cmd_build)
+    p = sub.add_parser("list", parents=[common], help="list the built-in scenarios")
+    p.set_defaults(func=_cmd_list)
+    p = sub.add_parser(
+        "run", parents=[common], help="run a scenario (a built-in name or a TOML file)"
+    )
+    p.add_argument("scenario", help="built-in name (see `list`) or path to a .toml file")
+    p.add_argument("--out", type=Path, help="run folder (default runs/<scenario>-<time>)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="INSTANCE.VARIABLE=VALUE",
+        help="override a parameter or start value (repeatable)",
+    )
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="master algorithm")
+    p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser(
+        "compare", parents=[common], help="run the four paper cases and print Table I"
+    )
+    p.add_argument("--out", type=Path, help="folder for the four run folders")
+    p.set_defaults(func=_cmd_compare)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; returns the exit status."""
+    args = _parser().parse_args(argv)
+    args.quiet, args.verbose = getattr(args, "quiet", False), getattr(args, "verbose", False)
+    level = logging.INFO if args.verbose else logging.ERROR if args.quiet else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not args.verbose:
+        logging.getLogger("orchestrator.fmu").setLevel(logging.CRITICAL)
+    try:
+        return int(args.func(args))
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except RunError as err:
+        print(f"run failed: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

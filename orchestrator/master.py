@@ -1,0 +1,326 @@
+"""A generic fixed-step co-simulation master on fmpy's low-level FMI 2.0 API.
+
+In libcosim's vocabulary: a *slave* is one FMU instance (:class:`Slave`), the *algorithm* orders
+steps and transfers (Gauss–Seidel in loop order, or Jacobi like libcosim's fixed-step
+algorithm), the *execution* is the run (:class:`Execution`), *observers* see every macro step
+(a recorder) and *manipulators* change variables at set times (scenario events).
+
+Time is t0 + k·h for the integer macro-step counter k, never accumulated. A slave whose step is
+n·h (n an integer) steps every n-th macro step. Value references are resolved once; every
+transfer is one grouped get/set call per FMU and type.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+from .system import System
+
+__all__ = ["ALGORITHMS", "Event", "Execution", "SimulationError", "Slave"]
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_LEVEL = (
+    logging.DEBUG,
+    logging.WARNING,
+    logging.WARNING,
+    logging.ERROR,
+    logging.CRITICAL,
+    logging.INFO,
+)
+_TYPES = ("Real", "Integer", "Boolean")
+
+
+class SimulationError(RuntimeError):
+    """An FMU failed: which instance, at what time, in which FMI call, with what status."""
+
+    def __init__(
+        self, instance: str, time: float, function: str, status: str, log: Sequence[str]
+    ) -> None:
+        self.instance, self.time, self.function, self.status = instance, time, function, status
+        self.log = list(log)
+        lines = "".join(f"\n    {line}" for line in self.log[-10:])
+        super().__init__(
+            f"FMU instance '{instance}' failed at t = {time:g} s: {function} "
+            f"returned {status}" + (f"; its log:{lines}" if lines else "")
+        )
+
+
+@dataclass(frozen=True)
+class Event:
+    """A manipulator: at ``time``, set ``instance.variable`` to ``value``."""
+
+    time: float
+    instance: str
+    variable: str
+    value: Any
+
+
+class Slave:
+    """One FMU instance: value references by name, typed grouped access, FMU log capture."""
+
+    def __init__(self, name: str, simulator: Any, unzip_dir: str | None = None) -> None:
+        self.name = name
+        self.model = simulator.model
+        self.variables = {v.name: v for v in self.model.modelVariables}
+        self.log_lines: deque[str] = deque(maxlen=200)
+        self._logger = logging.getLogger(f"orchestrator.fmu.{name}")
+        self._unzip = unzip_dir or extract(str(simulator.source))
+        self._fmu = FMU2Slave(
+            guid=self.model.guid,
+            unzipDirectory=self._unzip,
+            modelIdentifier=self.model.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self.instantiated = False
+
+    def _on_log(
+        self, env: Any, instance: bytes, status: int, category: bytes, message: bytes
+    ) -> None:
+        text = message.decode(errors="replace")
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.log_lines.append(f"[{label}] {text}")
+        self._logger.log(_LEVEL[status] if 0 <= status < len(_LEVEL) else logging.INFO, text)
+
+    def refs(self, names: Iterable[str]) -> dict[str, list[int]]:
+        """Value references of ``names`` grouped by FMI type, in the given order per type."""
+        out: dict[str, list[int]] = {t: [] for t in _TYPES}
+        for n in names:
+            v = self.variables[n]
+            out[v.type].append(v.valueReference)
+        return out
+
+    def call(self, function: str, time: float, *args: Any, **kwargs: Any) -> Any:
+        """Call an FMU2Slave method; an FMI failure becomes a :class:`SimulationError`."""
+        try:
+            return getattr(self._fmu, function)(*args, **kwargs)
+        except FMICallException as err:
+            status = _STATUS[err.status] if 0 <= err.status < len(_STATUS) else str(err.status)
+            raise SimulationError(
+                self.name, time, f"fmi2{function[0].upper()}{function[1:]}", status, self.log_lines
+            ) from None
+        except Exception as err:  # fmpy raises a bare Exception for a failed instantiation
+            raise SimulationError(
+                self.name, time, function, f"error ({err})", self.log_lines
+            ) from None
+
+    def instantiate(self) -> None:
+        self.call("instantiate", 0.0, loggingOn=True, callbacks=self._callbacks)
+        self.instantiated = True
+
+    def set(self, values: dict[str, Any], time: float) -> None:
+        """Set variables by name (grouped per type)."""
+        for t in _TYPES:
+            items = [
+                (self.variables[n].valueReference, v)
+                for n, v in values.items()
+                if self.variables[n].type == t
+            ]
+            if items:
+                vrs, vals = zip(*items, strict=True)
+                convert = {"Real": float, "Integer": int, "Boolean": bool}[t]
+                self.call(f"set{t}", time, list(vrs), [convert(x) for x in vals])
+
+    def get(self, refs: dict[str, list[int]], time: float) -> list[Any]:
+        """Values of grouped references, Real then Integer then Boolean."""
+        values: list[Any] = []
+        for t in _TYPES:
+            if refs[t]:
+                values += self.call(f"get{t}", time, refs[t])
+        return values
+
+    def free(self) -> None:
+        """Terminate and free, never raising (used in ``finally``)."""
+        if not self.instantiated:
+            return
+        for function in ("terminate", "freeInstance"):
+            try:
+                getattr(self._fmu, function)()
+            except Exception as err:  # after a failure an FMU may refuse; free it anyway
+                self._logger.debug("%s.%s: %s", self.name, function, err)
+        self.instantiated = False
+
+
+class Execution:
+    """A fixed-step run of a :class:`~orchestrator.system.System`.
+
+    Parameters
+    ----------
+    system : the FMUs and their connections
+    step : the base macro step [s]; every simulator's step must be an integer multiple of it
+    algorithm : ``"gauss-seidel"`` (slaves step in ``order``, each seeing the outputs of those
+        before it in the same macro step) or ``"jacobi"`` (all step on the previous values)
+    order : instance names, default the system file's order
+    start_values : {instance: {variable: value}} set in initialization mode (after the system
+        file's initial values)
+    """
+
+    def __init__(
+        self,
+        system: System,
+        step: float,
+        algorithm: str = "gauss-seidel",
+        order: Sequence[str] | None = None,
+        start_values: dict[str, dict[str, Any]] | None = None,
+        steps: dict[str, float] | None = None,
+    ) -> None:
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {algorithm!r}")
+        if not (math.isfinite(step) and step > 0.0):
+            raise ValueError(f"step must be a finite number > 0, not {step!r}")
+        self.system, self.step, self.algorithm = system, step, algorithm
+        self.order = list(order) if order is not None else [s.name for s in system.simulators]
+        self.start_values = start_values or {}
+        self.ratio: dict[str, int] = {}
+        for sim in system.simulators:
+            h = (steps or {}).get(sim.name, sim.step_size or step)
+            n = round(h / step)
+            if n < 1 or abs(n * step - h) > 1e-9 * max(1.0, h):
+                raise ValueError(f"{sim.name}: step {h} is not an integer multiple of {step}")
+            self.ratio[sim.name] = n
+        self.observers: list[Callable[[Execution, int, float], None]] = []
+        self.events: list[Event] = []
+        self.slaves: dict[str, Slave] = {}
+        self.values: dict[str, dict[str, Any]] = {}  # latest connected outputs per slave
+        self.t0 = system.start_time
+        self.k = 0
+
+    def time(self, k: int) -> float:
+        """t0 + k·h."""
+        return self.t0 + k * self.step
+
+    def add_observer(self, observer: Callable[[Execution, int, float], None]) -> None:
+        """``observer(execution, k, t)`` is called after initialization and every macro step."""
+        self.observers.append(observer)
+
+    def add_event(self, event: Event) -> None:
+        """A manipulator: applied at the first macro step starting at or after its time."""
+        self.events.append(event)
+        self.events.sort(key=lambda e: e.time)
+
+    def read(self, instance: str, names: Sequence[str]) -> list[Any]:
+        """Current values of variables of one instance (one grouped call per type)."""
+        slave = self.slaves[instance]
+        refs = slave.refs(names)
+        values = slave.get(refs, self.time(self.k))
+        ordered = [n for t in _TYPES for n in names if slave.variables[n].type == t]
+        by_name = dict(zip(ordered, values, strict=True))
+        return [by_name[n] for n in names]
+
+    # ------------------------------------------------------------------ the run
+
+    def _outputs(self, name: str) -> None:
+        """Refresh the cached connected outputs of ``name``: one grouped get per FMI type."""
+        names = self._out_names.get(name)
+        if names:
+            values = self.slaves[name].get(self._out_refs[name], self.time(self.k))
+            self.values[name] = dict(zip(names, values, strict=True))
+
+    def _feed(self, name: str) -> None:
+        """Set the connected inputs of ``name`` from the cached outputs."""
+        links = self._links.get(name)
+        if links:
+            values = {inp: self.values[src][out] for src, out, inp in links}
+            self.slaves[name].set(values, self.time(self.k))
+
+    def initialize(self) -> None:
+        """Instantiate, set start values, initialize, and make the first transfer."""
+        for sim in self.system.simulators:
+            self.slaves[sim.name] = Slave(sim.name, sim)
+        self._links: dict[str, list[tuple[str, str, str]]] = {}
+        outputs: dict[str, set[str]] = {}
+        for c in self.system.connections:
+            self._links.setdefault(c.target[0], []).append((c.source[0], c.source[1], c.target[1]))
+            outputs.setdefault(c.source[0], set()).add(c.source[1])
+        self._out_names: dict[str, list[str]] = {}
+        self._out_refs: dict[str, dict[str, list[int]]] = {}
+        for name, outs in outputs.items():
+            slave = self.slaves[name]
+            ordered = sorted(outs, key=lambda n: (_TYPES.index(slave.variables[n].type), n))
+            self._out_names[name] = ordered
+            self._out_refs[name] = slave.refs(ordered)
+        t0 = self.t0
+        for sim in self.system.simulators:
+            slave = self.slaves[sim.name]
+            slave.instantiate()
+            slave.call("setupExperiment", t0, startTime=t0)
+            slave.call("enterInitializationMode", t0)
+            slave.set({**sim.initial_values, **self.start_values.get(sim.name, {})}, t0)
+        for name in self.order:
+            self.slaves[name].call("exitInitializationMode", t0)
+        for name in self.order:
+            self._outputs(name)
+        for name in self.order:
+            self._feed(name)
+        self._notify()
+
+    def _notify(self) -> None:
+        for observer in self.observers:
+            observer(self, self.k, self.time(self.k))
+
+    def _apply_events(self) -> None:
+        t = self.time(self.k)
+        while self.events and self.events[0].time <= t + 1e-9 * max(1.0, abs(t)):
+            event = self.events.pop(0)
+            self.slaves[event.instance].set({event.variable: event.value}, t)
+
+    def step_once(self) -> None:
+        """One macro step from t_k to t_{k+1}."""
+        self._apply_events()
+        k, h = self.k, self.step
+        due = [n for n in self.order if k % self.ratio[n] == 0]
+        if self.algorithm == "gauss-seidel":
+            for name in due:
+                self._feed(name)
+                self.slaves[name].call(
+                    "doStep",
+                    self.time(k),
+                    currentCommunicationPoint=self.time(k),
+                    communicationStepSize=self.ratio[name] * h,
+                )
+                self._outputs(name)
+        else:
+            for name in due:
+                self._feed(name)
+            for name in due:
+                self.slaves[name].call(
+                    "doStep",
+                    self.time(k),
+                    currentCommunicationPoint=self.time(k),
+                    communicationStepSize=self.ratio[name] * h,
+                )
+            for name in due:
+                self._outputs(name)
+        self.k += 1
+        self._notify()
+
+    def run(self, duration: float, progress: Callable[[int, int], None] | None = None) -> None:
+        """Initialize, step ``duration`` seconds, and always terminate and free the FMUs.
+
+        Raises
+        ------
+        SimulationError
+            If an FMU call fails (its instance, time, function, status and log); the observers
+            have seen every step up to the failure.
+        """
+        n = round(duration / self.step)
+        try:
+            self.initialize()
+            for _ in range(n):
+                self.step_once()
+                if progress is not None:
+                    progress(self.k, n)
+        finally:
+            for slave in self.slaves.values():
+                slave.free()

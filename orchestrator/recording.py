@@ -1,0 +1,54 @@
+"""The recorder: an observer that streams chosen variables to CSV in chunks.
+
+Columns are ``time`` and ``<instance>.<variable>``; Booleans are written as 0/1. Rows are
+buffered and appended every ``chunk`` rows, so memory stays bounded on long runs and a crash
+keeps what was recorded up to the last flush (the run's ``finally`` flushes the rest).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .master import Execution
+
+__all__ = ["Recorder"]
+
+
+class Recorder:
+    """Record ``variables`` ({instance: [names]}) every ``every`` macro steps into ``path``."""
+
+    def __init__(
+        self, path: Path, variables: Mapping[str, Sequence[str]], every: int = 1, chunk: int = 2000
+    ) -> None:
+        if every < 1:
+            raise ValueError(f"every must be >= 1, not {every}")
+        self.path, self.every, self.chunk = Path(path), every, chunk
+        self.variables = {inst: list(names) for inst, names in variables.items() if names}
+        self.columns = ["time"] + [f"{i}.{n}" for i, names in self.variables.items() for n in names]
+        self._rows: list[list[Any]] = []
+        self.rows_written = 0
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self.path.open("w", newline="") as f:
+            csv.writer(f).writerow(self.columns)
+
+    def __call__(self, execution: Execution, k: int, t: float) -> None:
+        if k % self.every:
+            return
+        row: list[Any] = [repr(t)]
+        for instance, names in self.variables.items():
+            row += [repr(float(v)) for v in execution.read(instance, names)]
+        self._rows.append(row)
+        if len(self._rows) >= self.chunk:
+            self.flush()
+
+    def flush(self) -> None:
+        """Append the buffered rows to the file."""
+        if not self._rows:
+            return
+        with self.path.open("a", newline="") as f:
+            csv.writer(f).writerows(self._rows)
+        self.rows_written += len(self._rows)
+        self._rows.clear()

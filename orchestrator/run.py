@@ -1,0 +1,233 @@
+"""Run a scenario and leave a run folder: signals, run.json, plots, report.
+
+The run folder holds ``signals.csv`` (streamed while the run goes), ``run.json`` (the scenario,
+the FMUs' GUIDs and generation tools, the seed, the status — ``running``, ``completed``,
+``failed`` or ``interrupted`` — the wall time and the metrics), ``plots/*.png`` and
+``report.md``. If an FMU fails, what was recorded up to that time is on disk and ``run.json``
+says failed with the error.
+
+The suite's conventions live here, not in the master: the scenario's ``seed`` is the plant's
+``seed``, and its ``target`` is the ``reference`` inputs of the controller and the allocator
+(and the allocator's ``tul.radius``), wherever those variables exist.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import logging
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .master import Execution, SimulationError
+from .metrics import Metrics, compute_metrics
+from .plots import plot_all
+from .recording import Recorder
+from .report import write_report
+from .scenario import Scenario, load_scenario
+
+__all__ = ["RunError", "RunResult", "run_scenario", "start_values"]
+
+log = logging.getLogger(__name__)
+_THRUST_MAX_DEFAULT = 20_000.0
+
+
+class RunError(RuntimeError):
+    """The co-simulation failed; the run folder keeps what was recorded."""
+
+    def __init__(self, run_dir: Path, cause: SimulationError) -> None:
+        self.run_dir, self.cause = run_dir, cause
+        super().__init__(f"{cause}\n  (signals up to the failure and run.json in {run_dir})")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What a run returns: its folder, the recorded signals and the metrics."""
+
+    run_dir: Path
+    signals: pd.DataFrame
+    metrics: Metrics
+    wall_time: float
+
+
+def _has(scenario: Scenario, instance: str, variable: str) -> bool:
+    try:
+        sim = scenario.system.simulator(instance)
+    except KeyError:
+        return False
+    return any(v.name == variable for v in sim.model.modelVariables)
+
+
+def start_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """Start values per instance: the suite's conventions first, the scenario's values on top."""
+    values: dict[str, dict[str, Any]] = {}
+
+    def put(inst: str, var: str, value: Any) -> None:
+        if _has(scenario, inst, var):
+            values.setdefault(inst, {})[var] = value
+
+    if scenario.seed is not None:
+        put("plant", "seed", scenario.seed)
+    for inst in ("controller", "allocator"):
+        for axis, value in zip(("x", "y", "psi"), scenario.target, strict=True):
+            put(inst, f"reference.{axis}", value)
+    put("allocator", "tul.radius", scenario.radius)
+    for inst, params in scenario.parameters.items():
+        values.setdefault(inst, {}).update(params)
+    return values
+
+
+def _start(scenario: Scenario, inst: str, var: str, default: float) -> float:
+    given = scenario.parameters.get(inst, {}).get(var)
+    if given is not None:
+        return float(given)
+    try:
+        sim = scenario.system.simulator(inst)
+    except KeyError:
+        return default
+    v = next((v for v in sim.model.modelVariables if v.name == var), None)
+    return float(v.start) if v is not None and v.start is not None else default
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    tmp.replace(path)
+
+
+def _progress_bar() -> Callable[[int, int], None] | None:
+    if not sys.stderr.isatty():
+        return None
+
+    def show(k: int, n: int) -> None:
+        if k == n or k % max(1, n // 100) == 0:
+            done = int(40 * k / n)
+            sys.stderr.write(f"\r[{'#' * done}{'.' * (40 - done)}] {100 * k // n:3d} %")
+            if k == n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    return show
+
+
+def run_scenario(
+    scenario: Scenario | str | Path,
+    out: Path | str | None = None,
+    overrides: dict[str, Any] | None = None,
+    progress: bool = False,
+    plots: bool = True,
+) -> RunResult:
+    """Run a scenario (a :class:`Scenario`, a built-in name or a TOML file).
+
+    Returns the run folder, the signals as a DataFrame and the metrics.
+
+    Raises
+    ------
+    ScenarioError
+        For a bad scenario (every problem listed), before anything runs.
+    RunError
+        If an FMU fails mid-run (instance, time, FMI call, status, the FMU's log).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario, overrides=overrides)
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(out) if out is not None else Path("runs") / f"{scenario.name}-{stamp}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    fmus = {
+        s.name: {
+            "fmu": str(s.source),
+            "model": s.model.modelName,
+            "guid": s.model.guid,
+            "generation_tool": s.model.generationTool,
+            "generated": s.model.generationDateAndTime,
+        }
+        for s in scenario.system.simulators
+    }
+    record: dict[str, Any] = {
+        "scenario": scenario.name,
+        "title": scenario.title,
+        "source": str(scenario.source),
+        "system": str(scenario.system.path),
+        "duration": scenario.duration,
+        "step": scenario.step,
+        "algorithm": scenario.algorithm,
+        "seed": scenario.seed,
+        "target": scenario.target,
+        "radius": scenario.radius,
+        "start_values": start_values(scenario),
+        "events": [e.__dict__ for e in scenario.events],
+        "fmus": fmus,
+        "status": "running",
+        "started": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    _write_json(run_dir / "run.json", record)
+
+    execution = Execution(
+        scenario.system,
+        scenario.step,
+        scenario.algorithm,
+        scenario.order,
+        start_values(scenario),
+        scenario.steps,
+    )
+    recorder = Recorder(run_dir / "signals.csv", scenario.record, scenario.record_every)
+    execution.add_observer(recorder)
+    for event in scenario.events:
+        execution.add_event(event)
+    wall = time.perf_counter()
+    try:
+        execution.run(scenario.duration, _progress_bar() if progress else None)
+    except SimulationError as err:
+        record.update(
+            status="failed", error=str(err), failed_at=err.time, failed_instance=err.instance
+        )
+        raise RunError(run_dir, err) from None
+    except KeyboardInterrupt:
+        record.update(status="interrupted", interrupted_at=execution.time(execution.k))
+        raise
+    finally:
+        recorder.flush()
+        record["wall_time"] = time.perf_counter() - wall
+        record["macro_steps_done"] = execution.k
+        if record["status"] != "running":
+            _write_json(run_dir / "run.json", record)
+    wall_time = record["wall_time"]
+    signals = pd.read_csv(run_dir / "signals.csv")
+    thrust_max = _start(scenario, "plant", "thrust_max", _THRUST_MAX_DEFAULT)
+    metrics = compute_metrics(
+        signals, target=scenario.target, radius=scenario.radius, thrust_max=thrust_max
+    )
+    record.update(
+        status="completed",
+        metrics=metrics.as_dict(),
+        real_time_factor=scenario.duration / wall_time if wall_time > 0 else None,
+    )
+    figures = (
+        plot_all(
+            signals,
+            run_dir / "plots",
+            target=scenario.target,
+            radius=scenario.radius,
+            thrust_max=thrust_max,
+            run_label=scenario.name,
+        )
+        if plots
+        else []
+    )
+    summary = {
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "duration [s]": scenario.duration,
+        "step [s]": scenario.step,
+        "algorithm": scenario.algorithm,
+        "wall time [s]": round(wall_time, 2),
+    }
+    write_report(run_dir, title=scenario.title, summary=summary, metrics=metrics, plots=figures)
+    _write_json(run_dir / "run.json", record)
+    return RunResult(run_dir, signals, metrics, wall_time)

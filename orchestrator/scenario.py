@@ -1,0 +1,349 @@
+"""Scenarios: TOML files saying what to run, checked against the system and the FMUs.
+
+A scenario names the system file (``"default"`` is the shipped one), the duration, the macro
+step (and per-instance steps), the algorithm, the seed, the target, parameter and start values
+per instance, timed events, and what to record at what interval. Every problem of a file is
+collected, each under its key path, and raised once as a :class:`ScenarioError` — a user
+mistake never ends in a traceback. The built-in scenarios live in ``orchestrator/scenarios/``;
+copy one to start your own.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .master import ALGORITHMS, Event
+from .system import System, SystemError, read_osp_system
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "BUILTIN_DIR",
+    "DEFAULT_FMU_DIR",
+    "DEFAULT_SYSTEM",
+    "Scenario",
+    "ScenarioError",
+    "builtin_scenarios",
+    "load_scenario",
+]
+
+HERE = Path(__file__).resolve().parent
+BUILTIN_DIR = HERE / "scenarios"
+DEFAULT_SYSTEM = HERE / "systems" / "OspSystemStructure.xml"
+DEFAULT_FMU_DIR = Path(os.environ.get("VERENIKI_FMU_DIR", HERE.parent / "build" / "fmus"))
+"""Where FMU sources not found beside the system file are looked for (``VERENIKI_FMU_DIR``)."""
+
+_TOP = {
+    "title",
+    "description",
+    "system",
+    "duration",
+    "step",
+    "steps",
+    "algorithm",
+    "order",
+    "seed",
+    "target",
+    "parameters",
+    "events",
+    "record",
+}
+_TARGET = {"x", "y", "psi", "radius"}
+_EVENT = {"time", "instance", "variable", "value"}
+_RECORD = {"interval", "variables"}
+_REL = 1e-9
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot run; ``problems`` lists (key path, message) for every mistake."""
+
+    def __init__(self, source: str, problems: list[tuple[str, str]]) -> None:
+        self.problems = problems
+        lines = "\n".join(f"  - {key}: {msg}" if key else f"  - {msg}" for key, msg in problems)
+        super().__init__(f"scenario {source}: {len(problems)} problem(s):\n{lines}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, ready to run."""
+
+    name: str
+    title: str
+    source: Path | None
+    system: System
+    duration: float
+    step: float
+    steps: dict[str, float]
+    algorithm: str
+    order: tuple[str, ...]
+    seed: int | None
+    target: tuple[float, float, float]
+    radius: float
+    parameters: dict[str, dict[str, Any]]
+    events: tuple[Event, ...]
+    record_every: int
+    record: dict[str, list[str]]
+    raw: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def macro_steps(self) -> int:
+        """Number of macro steps."""
+        return round(self.duration / self.step)
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """{name: file} of the shipped scenarios."""
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _multiple(value: float, step: float) -> bool:
+    n = round(value / step)
+    return n >= 1 and abs(n * step - value) <= _REL * max(1.0, abs(value))
+
+
+def _type_ok(fmi_type: str, value: Any) -> bool:
+    if fmi_type == "Real":
+        return _number(value)
+    if fmi_type == "Integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if fmi_type == "Boolean":
+        return isinstance(value, bool)
+    return isinstance(value, str)
+
+
+def _unknown(data: dict[str, Any], allowed: set[str], path: str) -> list[tuple[str, str]]:
+    return [
+        (f"{path}{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        for k in data
+        if k not in allowed
+    ]
+
+
+def _check_value(
+    system: System, inst: str, var: str, value: Any, key: str, settable: tuple[str, ...]
+) -> list[tuple[str, str]]:
+    try:
+        sim = system.simulator(inst)
+    except KeyError:
+        names = ", ".join(s.name for s in system.simulators)
+        return [(key, f"unknown instance {inst!r} (the system has {names})")]
+    variables = {v.name: v for v in sim.model.modelVariables}
+    if var not in variables:
+        close = [n for n in variables if n.split(".")[-1] == var.rsplit(".", maxsplit=1)[-1]][:3]
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        return [(key, f"{inst} ({sim.model.modelName}) has no variable {var!r}{hint}")]
+    v = variables[var]
+    if v.causality not in settable:
+        return [
+            (
+                key,
+                f"{inst}.{var} is an {v.causality}: only {' or '.join(settable)} "
+                "variables can be set",
+            )
+        ]
+    if not _type_ok(v.type, value):
+        return [(key, f"{inst}.{var} is {v.type}: {value!r} is not a valid {v.type} value")]
+    return []
+
+
+def load_scenario(
+    source: str | Path,
+    fmu_dirs: tuple[Path, ...] = (DEFAULT_FMU_DIR,),
+    overrides: dict[str, Any] | None = None,
+) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file; apply ``overrides``, then validate.
+
+    ``overrides`` maps ``instance.variable`` to a value (the CLI's ``--set``), or the top-level
+    keys ``duration``, ``step``, ``algorithm``, ``seed``.
+
+    Raises
+    ------
+    ScenarioError
+        Listing every problem, each with its key path.
+    """
+    builtins = builtin_scenarios()
+    path = builtins.get(str(source)) or Path(source)
+    name = path.stem
+    if not path.is_file():
+        known = ", ".join(builtins)
+        raise ScenarioError(
+            str(source), [("", f"no such file or built-in scenario (built-in: {known})")]
+        )
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ScenarioError(str(path), [("", f"not valid TOML: {err}")]) from None
+    for key, value in (overrides or {}).items():
+        if key in ("duration", "step", "algorithm", "seed"):
+            data[key] = value
+        else:
+            inst, _, var = key.partition(".")
+            data.setdefault("parameters", {}).setdefault(inst, {})[var] = value
+    return _validate(data, name, path)
+
+
+def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
+    problems = _unknown(data, _TOP, "")
+    system_key = data.get("system", "default")
+    system_path = DEFAULT_SYSTEM if system_key == "default" else (path.parent / system_key)
+    try:
+        system = read_osp_system(system_path, (DEFAULT_FMU_DIR,))
+    except SystemError as err:
+        raise ScenarioError(str(path), problems + [("system", p) for p in err.problems]) from None
+    instances = [s.name for s in system.simulators]
+
+    duration: Any = data.get("duration")
+    step: Any = data.get("step", system.base_step)
+    if not (_number(duration) and duration > 0):
+        problems.append(("duration", f"must be a number > 0 [s], not {duration!r}"))
+        duration = None
+    if not (_number(step) and step > 0):
+        problems.append(("step", f"must be a number > 0 [s], not {step!r}"))
+        step = None
+    if duration and step and not _multiple(duration, step):
+        problems.append(("step", f"{step} s does not divide the duration {duration} s"))
+    steps: dict[str, float] = {}
+    for inst, h in (data.get("steps") or {}).items():
+        if inst not in instances:
+            problems.append(
+                (f"steps.{inst}", f"unknown instance (the system has {', '.join(instances)})")
+            )
+        elif not (_number(h) and h > 0 and (step is None or _multiple(h, step))):
+            problems.append(
+                (f"steps.{inst}", f"must be a positive integer multiple of step {step}, not {h!r}")
+            )
+        else:
+            steps[inst] = float(h)
+    algorithm = data.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        problems.append(("algorithm", f"must be one of {', '.join(ALGORITHMS)}, not {algorithm!r}"))
+    order = data.get("order", instances)
+    if not (isinstance(order, list) and sorted(order) == sorted(instances)):
+        problems.append(("order", f"must list each instance once: {instances}"))
+        order = instances
+    seed = data.get("seed")
+    if seed is not None and not (
+        isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**31
+    ):
+        problems.append(("seed", f"must be an integer in [0, 2^31), not {seed!r}"))
+        seed = None
+
+    target = data.get("target", {})
+    problems += _unknown(target, _TARGET, "target.")
+    for key in ("x", "y", "psi"):
+        if key in target and not _number(target[key]):
+            problems.append((f"target.{key}", f"must be a number, not {target[key]!r}"))
+    radius = target.get("radius", 5.0)
+    if not (_number(radius) and radius > 0):
+        problems.append(("target.radius", f"must be a number > 0 [m], not {radius!r}"))
+    x, y, psi = (
+        float(target.get(k, 0.0)) if _number(target.get(k, 0.0)) else 0.0 for k in ("x", "y", "psi")
+    )
+    goal = (x, y, psi)
+
+    parameters: dict[str, dict[str, Any]] = {}
+    for inst, values in (data.get("parameters") or {}).items():
+        if not isinstance(values, dict):
+            problems.append((f"parameters.{inst}", "must be a table of variable = value"))
+            continue
+        for var, value in values.items():
+            found = _check_value(
+                system, inst, var, value, f"parameters.{inst}.{var}", ("parameter", "input")
+            )
+            problems += found
+            if not found:
+                parameters.setdefault(inst, {})[var] = value
+
+    events: list[Event] = []
+    connected = system.connected_inputs()
+    for i, ev in enumerate(data.get("events") or []):
+        key = f"events[{i}]"
+        problems += _unknown(ev, _EVENT, f"{key}.")
+        missing = sorted(_EVENT - set(ev))
+        if missing:
+            problems.append((key, f"missing {', '.join(missing)}"))
+            continue
+        t = ev["time"]
+        if not (_number(t) and t >= 0 and (duration is None or t < duration)):
+            problems.append((f"{key}.time", f"must be within the run [0, {duration}) s, not {t!r}"))
+        found = _check_value(
+            system, ev["instance"], ev["variable"], ev["value"], f"{key}.variable", ("input",)
+        )
+        if not found and (ev["instance"], ev["variable"]) in connected:
+            found = [
+                (
+                    f"{key}.variable",
+                    f"{ev['instance']}.{ev['variable']} is driven by a "
+                    "connection: an event would be overwritten",
+                )
+            ]
+        problems += found
+        if not found and _number(t):
+            events.append(Event(float(t), ev["instance"], ev["variable"], ev["value"]))
+
+    record = data.get("record", {})
+    problems += _unknown(record, _RECORD, "record.")
+    interval = record.get("interval", step)
+    every = 1
+    if step and not (_number(interval) and _multiple(interval, step)):
+        problems.append(
+            ("record.interval", f"must be a positive multiple of step {step}, not {interval!r}")
+        )
+    elif step:
+        every = round(interval / step)
+    chosen: dict[str, list[str]] = {}
+    patterns = record.get("variables", {inst: ["*"] for inst in instances})
+    for inst, pats in patterns.items():
+        if inst not in instances:
+            problems.append((f"record.variables.{inst}", "unknown instance"))
+            continue
+        sim = system.simulator(inst)
+        outs = [v.name for v in sim.model.modelVariables if v.causality in ("output", "input")]
+        names: list[str] = []
+        for pat in pats if isinstance(pats, list) else [pats]:
+            match = [n for n in outs if fnmatch.fnmatchcase(n, str(pat))]
+            if not match:
+                problems.append((f"record.variables.{inst}", f"{pat!r} matches no input or output"))
+            names += [n for n in match if n not in names]
+        chosen[inst] = (
+            names
+            if pats != ["*"]
+            else [v.name for v in sim.model.modelVariables if v.causality == "output"]
+        )
+
+    if problems:
+        raise ScenarioError(str(path), problems)
+    assert duration is not None
+    assert step is not None
+    return Scenario(
+        name=name,
+        title=str(data.get("title", name)),
+        source=path,
+        system=system,
+        duration=float(duration),
+        step=float(step),
+        steps=steps,
+        algorithm=algorithm,
+        order=tuple(order),
+        seed=seed,
+        target=goal,
+        radius=float(radius),
+        parameters=parameters,
+        events=tuple(events),
+        record_every=every,
+        record=chosen,
+        raw=data,
+    )
