@@ -192,7 +192,7 @@ class Execution:
         self.observers: list[Callable[[Execution, int, float], None]] = []
         self.events: list[Event] = []
         self.slaves: dict[str, Slave] = {}
-        self.values: dict[str, dict[str, Any]] = {}  # latest connected outputs per slave
+        self.values: dict[str, list[Any]] = {}  # latest connected outputs per slave
         self.t0 = system.start_time
         self.k = 0
 
@@ -209,47 +209,71 @@ class Execution:
         self.events.append(event)
         self.events.sort(key=lambda e: e.time)
 
-    def read(self, instance: str, names: Sequence[str]) -> list[Any]:
-        """Current values of variables of one instance (one grouped call per type)."""
+    def reader(self, instance: str, names: Sequence[str]) -> Callable[[], list[Any]]:
+        """A function returning the current values of ``names``, in that order.
+
+        References and the reordering are resolved once, here; each call is one grouped get per
+        FMI type. Valid after :meth:`initialize`.
+        """
         slave = self.slaves[instance]
         refs = slave.refs(names)
-        values = slave.get(refs, self.time(self.k))
         ordered = [n for t in _TYPES for n in names if slave.variables[n].type == t]
-        by_name = dict(zip(ordered, values, strict=True))
-        return [by_name[n] for n in names]
+        where = [ordered.index(n) for n in names]
+
+        def read() -> list[Any]:
+            values = slave.get(refs, self.time(self.k))
+            return [values[i] for i in where]
+
+        return read
+
+    def read(self, instance: str, names: Sequence[str]) -> list[Any]:
+        """Current values of variables of one instance (resolves references on every call)."""
+        return self.reader(instance, names)()
 
     # ------------------------------------------------------------------ the run
 
     def _outputs(self, name: str) -> None:
         """Refresh the cached connected outputs of ``name``: one grouped get per FMI type."""
-        names = self._out_names.get(name)
-        if names:
-            values = self.slaves[name].get(self._out_refs[name], self.time(self.k))
-            self.values[name] = dict(zip(names, values, strict=True))
+        refs = self._out_refs.get(name)
+        if refs is not None:
+            self.values[name] = self.slaves[name].get(refs, self.time(self.k))
 
     def _feed(self, name: str) -> None:
-        """Set the connected inputs of ``name`` from the cached outputs."""
-        links = self._links.get(name)
-        if links:
-            values = {inp: self.values[src][out] for src, out, inp in links}
-            self.slaves[name].set(values, self.time(self.k))
+        """Set the connected inputs of ``name`` from the cached outputs: one set per FMI type."""
+        slave = self.slaves[name]
+        for fmi_type, vrs, sources in self._feeds.get(name, ()):
+            values = [self.values[src][i] for src, i in sources]
+            slave.call(f"set{fmi_type}", self.time(self.k), vrs, values)
 
     def initialize(self) -> None:
         """Instantiate, set start values, initialize, and make the first transfer."""
         for sim in self.system.simulators:
             self.slaves[sim.name] = Slave(sim.name, sim)
-        self._links: dict[str, list[tuple[str, str, str]]] = {}
+        # Resolved once: per source, its connected outputs in one grouped order; per target,
+        # per FMI type, the input references and where each value sits in a source's list.
         outputs: dict[str, set[str]] = {}
         for c in self.system.connections:
-            self._links.setdefault(c.target[0], []).append((c.source[0], c.source[1], c.target[1]))
             outputs.setdefault(c.source[0], set()).add(c.source[1])
-        self._out_names: dict[str, list[str]] = {}
+        index: dict[tuple[str, str], int] = {}
         self._out_refs: dict[str, dict[str, list[int]]] = {}
         for name, outs in outputs.items():
             slave = self.slaves[name]
             ordered = sorted(outs, key=lambda n: (_TYPES.index(slave.variables[n].type), n))
-            self._out_names[name] = ordered
+            index.update({(name, n): i for i, n in enumerate(ordered)})
             self._out_refs[name] = slave.refs(ordered)
+        self._feeds: dict[str, list[tuple[str, list[int], list[tuple[str, int]]]]] = {}
+        for target in {c.target[0] for c in self.system.connections}:
+            slave = self.slaves[target]
+            for fmi_type in _TYPES:
+                links = [
+                    c
+                    for c in self.system.connections
+                    if c.target[0] == target and slave.variables[c.target[1]].type == fmi_type
+                ]
+                if links:
+                    vrs = [slave.variables[c.target[1]].valueReference for c in links]
+                    sources = [(c.source[0], index[c.source]) for c in links]
+                    self._feeds.setdefault(target, []).append((fmi_type, vrs, sources))
         t0 = self.t0
         for sim in self.system.simulators:
             slave = self.slaves[sim.name]

@@ -8,7 +8,7 @@ keeps what was recorded up to the last flush (the run's ``finally`` flushes the 
 from __future__ import annotations
 
 import csv
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ class Recorder:
         self.variables = {inst: list(names) for inst, names in variables.items() if names}
         self.columns = ["time"] + [f"{i}.{n}" for i, names in self.variables.items() for n in names]
         self._rows: list[list[Any]] = []
+        self._readers: list[Callable[[], list[Any]]] | None = None
         self.rows_written = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with self.path.open("w", newline="") as f:
@@ -37,9 +38,11 @@ class Recorder:
     def __call__(self, execution: Execution, k: int, t: float) -> None:
         if k % self.every:
             return
+        if self._readers is None:  # resolved once, at the first observation
+            self._readers = [execution.reader(i, names) for i, names in self.variables.items()]
         row: list[Any] = [repr(t)]
-        for instance, names in self.variables.items():
-            row += [repr(float(v)) for v in execution.read(instance, names)]
+        for read in self._readers:
+            row += [repr(float(v)) for v in read()]
         self._rows.append(row)
         if len(self._rows) >= self.chunk:
             self.flush()

@@ -31,7 +31,7 @@ def main(config_path: str, out_path: str) -> None:
         row = [t]
         for inst, names in record.items():
             row += [float(v) for v in ex.read(inst, names)]
-        rows.append(row)
+        rows.append(row)  # ex.read resolves references per call: fine for a test
 
     execution.add_observer(observe)
     error = None
