@@ -281,6 +281,28 @@ def main(argv: list[str] | None = None) -> int:
     for fmu in built:
         osp = fmu.with_name(f"{fmu.stem}_OspModelDescription.xml")
         print(f"built {fmu} ({fmu.stat().st_size // 1024} KiB) and {osp.name}")
+    if args.only is None:
+        return check_default_system(args.dest)
+    return 0
+
+
+def check_default_system(fmu_dir: Path) -> int:
+    """Load the shipped OspSystemStructure.xml against the FMUs just built: every connection
+    resolves, and every group connection pairs groups of one type, unit and axis (what libcosim
+    does not check)."""
+    from orchestrator.scenario import DEFAULT_SYSTEM  # noqa: PLC0415 - the build's last check
+    from orchestrator.system import SystemError, read_osp_system  # noqa: PLC0415
+
+    try:
+        system = read_osp_system(DEFAULT_SYSTEM, (Path(fmu_dir),))
+    except SystemError as err:
+        print(f"build failed: the default system does not fit the FMUs: {err}", file=sys.stderr)
+        return 1
+    groups = sum(1 for d in system.declared if d[0] == "group")
+    print(
+        f"checked {DEFAULT_SYSTEM.name}: {len(system.connections)} connections "
+        f"({groups} variable-group connections, types, units and axes agree)"
+    )
     return 0
 
 

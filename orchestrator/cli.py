@@ -10,10 +10,12 @@ import argparse
 import logging
 import subprocess
 import sys
+import sysconfig
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .export import export_scenario
 from .report import TableOneRow, format_table_one
 from .run import RunError, run_scenario
 from .scenario import ScenarioError, builtin_scenarios, load_scenario
@@ -89,6 +91,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, overrides=_overrides(args.set or [], None))
+    written = export_scenario(scenario, args.dir)
+    if not args.quiet:
+        print(f"exported {scenario.name} to {args.dir}: " + ", ".join(p.name for p in written))
+    return 0
+
+
+def host_env() -> dict[str, str]:
+    """What a non-Python host needs to load this suite's pythonfmu FMUs, on this machine."""
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    names = [sysconfig.get_config_var(k) for k in ("INSTSONAME", "LDLIBRARY")]
+    libpython = next((libdir / n for n in names if n and (libdir / n).is_file()), None)
+    if libpython is None:
+        raise ScenarioError(
+            "host-env",
+            [
+                (
+                    "",
+                    f"no shared libpython in {libdir}: this Python "
+                    "was built without --enable-shared",
+                )
+            ],
+        )
+    site = sysconfig.get_paths()["purelib"]
+    return {"LD_PRELOAD": str(libpython), "PYTHONPATH": site}
+
+
+def _cmd_host_env(args: argparse.Namespace) -> int:
+    for key, value in host_env().items():
+        print(f"export {key}={value}")
+    return 0
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     rows = []
     for case, plain, tul in PAPER_CASES:
@@ -150,6 +186,22 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="master algorithm")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.set_defaults(func=_cmd_run)
+    p = sub.add_parser(
+        "export", parents=[common], help="write a folder that libcosim, ecos and FMPy run"
+    )
+    p.add_argument("scenario", help="built-in name or path to a .toml file")
+    p.add_argument("dir", type=Path, help="the folder to write")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="INSTANCE.VARIABLE=VALUE",
+        help="override a parameter or start value (repeatable)",
+    )
+    p.set_defaults(func=_cmd_export)
+    p = sub.add_parser(
+        "host-env", parents=[common], help="print LD_PRELOAD/PYTHONPATH for non-Python hosts"
+    )
+    p.set_defaults(func=_cmd_host_env)
     p = sub.add_parser(
         "compare", parents=[common], help="run the four paper cases and print Table I"
     )

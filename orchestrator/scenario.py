@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .master import ALGORITHMS, Event
-from .system import System, SystemError, read_osp_system
+from .system import System, SystemError, read_system
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -200,7 +200,7 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
     system_key = data.get("system", "default")
     system_path = DEFAULT_SYSTEM if system_key == "default" else (path.parent / system_key)
     try:
-        system = read_osp_system(system_path, (DEFAULT_FMU_DIR,))
+        system = read_system(system_path, (DEFAULT_FMU_DIR,))
     except SystemError as err:
         raise ScenarioError(str(path), problems + [("system", p) for p in err.problems]) from None
     instances = [s.name for s in system.simulators]

@@ -10,6 +10,8 @@ does; the direction of every connection comes from the variables' causalities in
 
 from __future__ import annotations
 
+import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,11 +23,16 @@ from lxml import etree
 __all__ = [
     "OSP_NS",
     "Connection",
+    "GroupMember",
     "Simulator",
     "System",
     "SystemError",
+    "check_group_pair",
+    "group_members",
     "group_variables",
     "read_osp_system",
+    "read_ssp",
+    "read_system",
 ]
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -68,6 +75,9 @@ class System:
     path: Path
     simulators: tuple[Simulator, ...]
     connections: tuple[Connection, ...]
+    declared: tuple[tuple[str, str, str, str, str], ...] = ()
+    """The connections as the file declares them: (kind, sim, name, sim, name), kind "variable"
+    or "group" (a group connection is also expanded into ``connections``)."""
     base_step: float | None = None
     start_time: float = 0.0
     end_time: float | None = None
@@ -93,8 +103,18 @@ def _find_fmu(source: str, base: Path, fmu_dirs: tuple[Path, ...]) -> Path | Non
     return None
 
 
-def group_variables(osp_file: Path, group: str) -> list[str] | None:
-    """Variable names of ``group`` in an OspModelDescription, in document order (children too).
+@dataclass(frozen=True)
+class GroupMember:
+    """One variable of a variable group: its name, the kind of group holding it, unit, axis."""
+
+    ref: str
+    kind: str
+    unit: str | None
+    axis: str | None
+
+
+def group_members(osp_file: Path, group: str) -> list[GroupMember] | None:
+    """The variables of ``group`` in an OspModelDescription, in document order (children too).
 
     ``None`` if the file or the group does not exist.
     """
@@ -103,8 +123,48 @@ def group_variables(osp_file: Path, group: str) -> list[str] | None:
     root = etree.parse(str(osp_file)).getroot()
     for element in root.iter(f"{{{_MD_NS}}}*"):
         if element.get("name") == group and element.tag != f"{{{_MD_NS}}}Unit":
-            return [v.get("ref") for v in element.iter(f"{{{_MD_NS}}}Variable")]
+            return [
+                GroupMember(
+                    v.get("ref"), etree.QName(v.getparent()).localname, v.get("unit"), v.get("axis")
+                )
+                for v in element.iter(f"{{{_MD_NS}}}Variable")
+            ]
     return None
+
+
+def group_variables(osp_file: Path, group: str) -> list[str] | None:
+    """Variable names of ``group`` (see :func:`group_members`)."""
+    members = group_members(osp_file, group)
+    return None if members is None else [m.ref for m in members]
+
+
+def check_group_pair(
+    first: tuple[str, str, list[GroupMember]], second: tuple[str, str, list[GroupMember]]
+) -> list[str]:
+    """What libcosim does not check (osp-validator's rules): same sizes, the same kind of group
+    for each paired variable, the same unit and the same axis."""
+    (s1, g1, m1), (s2, g2, m2) = first, second
+    label = f"VariableGroupConnection {s1}.{g1} - {s2}.{g2}"
+    if len(m1) != len(m2):
+        return [f"{label}: sizes differ ({len(m1)} and {len(m2)} variables)"]
+    problems = []
+    for a, b in zip(m1, m2, strict=True):
+        for what, x, y in (
+            ("group type", a.kind, b.kind),
+            ("unit", a.unit, b.unit),
+            ("axis", a.axis, b.axis),
+        ):
+            if x != y:
+                problems.append(f"{label}: {a.ref} and {b.ref} differ in {what} ({x} and {y})")
+    return problems
+
+
+def _typed(element: Any) -> Any:
+    """The value of a typed element (``<Real value=..>``, ``<ssv:Boolean value=..>`` …)."""
+    raw, tag = element.get("value"), etree.QName(element).localname
+    if tag == "Boolean":
+        return raw in ("true", "1")
+    return {"Real": float, "Integer": int}.get(tag, str)(raw)
 
 
 def _initial_values(element: Any, sim: str, problems: list[str]) -> dict[str, Any]:
@@ -115,11 +175,7 @@ def _initial_values(element: Any, sim: str, problems: list[str]) -> dict[str, An
         if typed is None:
             problems.append(f"{sim}: InitialValue {name} has no value")
             continue
-        raw, tag = typed.get("value"), etree.QName(typed).localname
-        if tag == "Boolean":
-            values[name] = raw in ("true", "1")
-        else:
-            values[name] = {"Real": float, "Integer": int}.get(tag, str)(raw)
+        values[name] = _typed(typed)
     return values
 
 
@@ -183,6 +239,9 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
         ends = [endpoint(v, "VariableConnection") for v in conn.iter(f"{_Q}Variable")]
         if None not in ends and len(ends) == 2:
             pairs.append((ends[0], ends[1]))  # type: ignore[arg-type]
+    declared: list[tuple[str, str, str, str, str]] = [
+        ("variable", a[0], a[1], b[0], b[1]) for a, b in pairs
+    ]
     for conn in root.iter(f"{_Q}VariableGroupConnection"):
         groups = []
         for g in conn.iter(f"{_Q}VariableGroup"):
@@ -192,24 +251,45 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
                 continue
             fmu = by_name[sim].source
             osp = fmu.with_name(f"{by_name[sim].model.modelName}_OspModelDescription.xml")
-            names = group_variables(osp, name)
-            if names is None:
+            members = group_members(osp, name)
+            if members is None:
                 problems.append(
                     f"VariableGroupConnection: {sim} has no variable group {name} (in {osp.name})"
                 )
                 continue
-            groups.append((sim, name, names))
+            groups.append((sim, name, members))
         if len(groups) != 2:
             continue
-        (s1, g1, n1), (s2, g2, n2) = groups
-        if len(n1) != len(n2):
-            problems.append(
-                f"VariableGroupConnection {s1}.{g1} - {s2}.{g2}: sizes differ "
-                f"({len(n1)} and {len(n2)} variables)"
-            )
-            continue
-        pairs += [((s1, a), (s2, b)) for a, b in zip(n1, n2, strict=True)]
+        found = check_group_pair(groups[0], groups[1])
+        problems += found
+        if not found:
+            (s1, g1, m1), (s2, g2, m2) = groups
+            declared.append(("group", s1, g1, s2, g2))
+            pairs += [((s1, a.ref), (s2, b.ref)) for a, b in zip(m1, m2, strict=True)]
+    algorithm = root.find(f"{_Q}Algorithm")
+    return _resolve(
+        path,
+        simulators,
+        pairs,
+        problems,
+        tuple(declared),
+        base_step=number("BaseStepSize"),
+        start_time=number("StartTime") or 0.0,
+        end_time=number("EndTime"),
+        algorithm=algorithm.text if algorithm is not None else "fixedStep",
+    )
 
+
+def _resolve(
+    path: Path,
+    simulators: list[Simulator],
+    pairs: list[tuple[tuple[str, str], tuple[str, str]]],
+    problems: list[str],
+    declared: tuple[tuple[str, str, str, str, str], ...],
+    **times: Any,
+) -> System:
+    """Direct every pair output → input by causality, check, and build the :class:`System`."""
+    known = {s.name: {v.name: v for v in s.model.modelVariables} for s in simulators}
     connections: list[Connection] = []
     for a, b in pairs:
         ca, cb = known[a[0]][a[1]].causality, known[b[0]][b[1]].causality
@@ -229,13 +309,93 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
         seen[c.target] = c.source
     if problems:
         raise SystemError(path, problems)
-    algorithm = root.find(f"{_Q}Algorithm")
     return System(
         path=path,
         simulators=tuple(simulators),
         connections=tuple(dict.fromkeys(connections)),
-        base_step=number("BaseStepSize"),
-        start_time=number("StartTime") or 0.0,
-        end_time=number("EndTime"),
-        algorithm=algorithm.text if algorithm is not None else "fixedStep",
+        declared=declared,
+        **times,
     )
+
+
+_SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+_SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+_OSPA = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+
+
+def read_ssp(path: Path | str, unpack_dir: Path | None = None) -> System:
+    """Read an SSP system: a ``.ssp`` zip (unpacked to ``unpack_dir`` or a temporary folder), a
+    ``SystemStructure.ssd`` file, or a folder holding one.
+
+    Like libcosim, it applies each component's first ParameterSet as initial values and takes
+    the step from ``osp:StepSizeHint`` and ``osp:FixedStepAlgorithm``.
+
+    Raises
+    ------
+    SystemError
+        Listing every problem (missing FMU, unknown component or connector, causalities).
+    """
+    path = Path(path).resolve()
+    if path.suffix == ".ssp":
+        folder = unpack_dir or Path(tempfile.mkdtemp(prefix="vereniki_ssp_"))
+        with zipfile.ZipFile(path) as z:
+            z.extractall(folder)
+        ssd = folder / "SystemStructure.ssd"
+    else:
+        ssd = path / "SystemStructure.ssd" if path.is_dir() else path
+    problems: list[str] = []
+    try:
+        root = etree.parse(str(ssd)).getroot()
+    except (OSError, etree.XMLSyntaxError) as err:
+        raise SystemError(path, [f"cannot read {ssd.name}: {err}"]) from None
+    q = {"ssd": _SSD, "ssv": _SSV, "osp": _OSPA}
+    simulators: list[Simulator] = []
+    for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", q):
+        name, source = comp.get("name"), comp.get("source")
+        fmu = (ssd.parent / source).resolve()
+        if not fmu.is_file():
+            problems.append(f"component {name}: FMU {source} not found beside {ssd.name}")
+            continue
+        values: dict[str, Any] = {}
+        sets = comp.findall(
+            "ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet", q
+        )
+        for par in sets[0].iterfind("ssv:Parameters/ssv:Parameter", q) if sets else ():
+            typed = next(iter(par))
+            values[par.get("name")] = _typed(typed)
+        hint = comp.find("ssd:Annotations/*/osp:StepSizeHint", q)
+        step = float(hint.get("value")) if hint is not None else None
+        simulators.append(Simulator(name, fmu, step, read_model_description(str(fmu)), values))
+    known = {s.name: {v.name for v in s.model.modelVariables} for s in simulators}
+    pairs = []
+    for conn in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", q):
+        ends = [
+            (conn.get(f"{side}Element"), conn.get(f"{side}Connector")) for side in ("start", "end")
+        ]
+        bad = [f"connection: {e}.{c} is unknown" for e, c in ends if c not in known.get(e, ())]
+        problems += bad
+        if not bad:
+            pairs.append((ends[0], ends[1]))
+    experiment = root.find("ssd:DefaultExperiment", q)
+    fixed = root.find(
+        "ssd:DefaultExperiment/ssd:Annotations/*/osp:Algorithm/osp:FixedStepAlgorithm", q
+    )
+    stop = experiment.get("stopTime") if experiment is not None else None
+    return _resolve(
+        path,
+        simulators,
+        pairs,
+        problems,
+        tuple(("variable", a[0], a[1], b[0], b[1]) for a, b in pairs),
+        base_step=float(fixed.get("baseStepSize")) if fixed is not None else None,
+        start_time=float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0,
+        end_time=float(stop) if stop else None,
+    )
+
+
+def read_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System:
+    """An OspSystemStructure.xml, or an SSP system (``.ssp``, ``.ssd`` or a folder)."""
+    p = Path(path)
+    if p.suffix in (".ssp", ".ssd") or (p.is_dir() and (p / "SystemStructure.ssd").is_file()):
+        return read_ssp(p)
+    return read_osp_system(p, fmu_dirs)

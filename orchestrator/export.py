@@ -1,0 +1,310 @@
+"""Export a scenario as a self-contained folder that other co-simulation engines run.
+
+``vereniki-cosim export SCENARIO DIR`` writes into DIR:
+
+- the FMUs and, beside each, its ``<modelName>_OspModelDescription.xml``;
+- ``OspSystemStructure.xml`` (libcosim; with ``<Algorithm>fixedStep</Algorithm>``, which libcosim
+  0.11 requires, the run's start and end time, and the scenario's start values as
+  ``InitialValues``), keeping the system's variable-group connections;
+- ``SystemStructure.ssd`` (SSP 1.0, literal prefixes ``ssd:``/``ssc:``/``ssv:``/``osp:`` as
+  libcosim's parser needs; the start values as each component's first ParameterSet) and the
+  same system zipped as ``vereniki.ssp`` (FMUs under ``resources/``);
+- ``scenario.json``, a libcosim scenario with the timed events, when there are any;
+- ``README.md``: how to run the folder in libcosim, ecos and FMPy.
+
+Before writing, the group connections are checked (same group types, units and axes, which
+libcosim does not check); after writing, every OSP file is validated against its XSD.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import zipfile
+from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
+
+from lxml import etree
+
+from .run import start_values
+from .scenario import Scenario
+from .system import OSP_NS, System
+
+__all__ = ["ExportError", "export_scenario", "validate_osp_system"]
+
+_SCHEMAS = Path(__file__).resolve().parent.parent / "fmus" / "fmi" / "schemas" / "osp"
+_SSD, _SSC = (
+    "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    ("http://ssp-standard.org/SSP1/SystemStructureCommon"),
+)
+_SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+_OSPA = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+SSP_NAME = "vereniki.ssp"
+
+
+class ExportError(RuntimeError):
+    """A file written by the export does not validate; lists every problem."""
+
+
+def _typed_tag(system: System, instance: str, variable: str) -> str:
+    sim = system.simulator(instance)
+    return next(v.type for v in sim.model.modelVariables if v.name == variable)
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _osp_structure(scenario: Scenario, values: dict[str, dict[str, Any]]) -> bytes:
+    system = scenario.system
+    root = Element("OspSystemStructure", {"xmlns": OSP_NS, "version": "0.1"})
+    SubElement(root, "StartTime").text = repr(system.start_time)
+    SubElement(root, "EndTime").text = repr(scenario.duration)
+    SubElement(root, "BaseStepSize").text = repr(scenario.step)
+    SubElement(root, "Algorithm").text = "fixedStep"
+    sims = SubElement(root, "Simulators")
+    for sim in system.simulators:
+        step = scenario.steps.get(sim.name, sim.step_size or scenario.step)
+        element = SubElement(
+            sims, "Simulator", {"name": sim.name, "source": sim.source.name, "stepSize": repr(step)}
+        )
+        given = {**sim.initial_values, **values.get(sim.name, {})}
+        if given:
+            initial = SubElement(element, "InitialValues")
+            for var, value in given.items():
+                iv = SubElement(initial, "InitialValue", {"variable": var})
+                SubElement(iv, _typed_tag(system, sim.name, var), {"value": _value(value)})
+    conns = SubElement(root, "Connections")
+    for kind, s1, n1, s2, n2 in system.declared:
+        tag, child = (
+            ("VariableGroupConnection", "VariableGroup")
+            if kind == "group"
+            else ("VariableConnection", "Variable")
+        )
+        conn = SubElement(conns, tag)
+        SubElement(conn, child, {"simulator": s1, "name": n1})
+        SubElement(conn, child, {"simulator": s2, "name": n2})
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def _ssd(scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str) -> bytes:
+    system = scenario.system
+    ns = {"xmlns:ssd": _SSD, "xmlns:ssc": _SSC, "xmlns:ssv": _SSV, "xmlns:osp": _OSPA}
+    root = Element(
+        "ssd:SystemStructureDescription", {**ns, "version": "1.0", "name": scenario.name}
+    )
+    sys_el = SubElement(root, "ssd:System", {"name": scenario.name})
+    elements = SubElement(sys_el, "ssd:Elements")
+    used: dict[str, list[tuple[str, str]]] = {s.name: [] for s in system.simulators}
+    for c in system.connections:
+        used[c.source[0]].append((c.source[1], "output"))
+        used[c.target[0]].append((c.target[1], "input"))
+    for sim in system.simulators:
+        comp = SubElement(
+            elements,
+            "ssd:Component",
+            {
+                "name": sim.name,
+                "type": "application/x-fmu-sharedlibrary",
+                "source": f"{prefix}{sim.source.name}",
+            },
+        )
+        connectors = SubElement(comp, "ssd:Connectors")
+        for var, kind in used[sim.name]:
+            connector = SubElement(connectors, "ssd:Connector", {"name": var, "kind": kind})
+            SubElement(connector, f"ssc:{_typed_tag(system, sim.name, var)}")
+        given = {**sim.initial_values, **values.get(sim.name, {})}
+        if given:
+            binding = SubElement(SubElement(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding")
+            pset = SubElement(
+                SubElement(binding, "ssd:ParameterValues"),
+                "ssv:ParameterSet",
+                {"version": "1.0", "name": "scenario"},
+            )
+            params = SubElement(pset, "ssv:Parameters")
+            for var, value in given.items():
+                p = SubElement(params, "ssv:Parameter", {"name": var})
+                SubElement(p, f"ssv:{_typed_tag(system, sim.name, var)}", {"value": _value(value)})
+        step = scenario.steps.get(sim.name, sim.step_size or scenario.step)
+        note = SubElement(
+            SubElement(comp, "ssd:Annotations"),
+            "ssc:Annotation",
+            {"type": "com.opensimulationplatform"},
+        )
+        SubElement(note, "osp:StepSizeHint", {"value": repr(step)})
+    connections = SubElement(sys_el, "ssd:Connections")
+    for c in system.connections:
+        SubElement(
+            connections,
+            "ssd:Connection",
+            {
+                "startElement": c.source[0],
+                "startConnector": c.source[1],
+                "endElement": c.target[0],
+                "endConnector": c.target[1],
+            },
+        )
+    experiment = SubElement(
+        root,
+        "ssd:DefaultExperiment",
+        {"startTime": repr(system.start_time), "stopTime": repr(scenario.duration)},
+    )
+    note = SubElement(
+        SubElement(experiment, "ssd:Annotations"),
+        "ssc:Annotation",
+        {"type": "com.opensimulationplatform"},
+    )
+    SubElement(
+        SubElement(note, "osp:Algorithm"),
+        "osp:FixedStepAlgorithm",
+        {"baseStepSize": repr(scenario.step)},
+    )
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def _libcosim_scenario(scenario: Scenario) -> dict[str, Any]:
+    return {
+        "description": f"timed events of the scenario {scenario.name}",
+        "events": [
+            {
+                "time": e.time,
+                "model": e.instance,
+                "variable": e.variable,
+                "action": "override",
+                "value": e.value,
+            }
+            for e in scenario.events
+        ],
+        "end": scenario.duration,
+    }
+
+
+def validate_osp_system(path: Path) -> list[str]:
+    """Problems of an OspSystemStructure.xml against libcosim's and the validator's XSDs."""
+    problems = []
+    for name in ("OspSystemStructure-libcosim.xsd", "OspSystemStructure-validator.xsd"):
+        schema = etree.XMLSchema(etree.parse(str(_SCHEMAS / name)))
+        if not schema.validate(etree.parse(str(path))):
+            problems += [
+                f"{path.name} ({name}): line {e.line}: {e.message}" for e in schema.error_log
+            ]
+    return problems
+
+
+_README = """# {title}
+
+Exported by `vereniki-cosim export {name}` from the Vereniki co-simulation suite: the
+scenario's system ({instances}), its start values, {duration} s at a step of {step} s.
+Every file here runs without the suite installed; the FMUs need a Python 3 with numpy.
+
+| file | what |
+|---|---|
+| `*.fmu`, `*_OspModelDescription.xml` | the FMUs (pythonfmu, FMI 2.0 CS), OSP-IS groups |
+| `OspSystemStructure.xml` | the system for OSP libcosim, start values as InitialValues |
+| `SystemStructure.ssd`, `vereniki.ssp` | the same as SSP 1.0 (the zip: FMUs in `resources/`) |
+{events_row}
+## libcosim (Python: libcosimpy)
+
+```python
+from libcosimpy.CosimExecution import CosimExecution
+execution = CosimExecution.from_osp_config_file("OspSystemStructure.xml")   # or:
+execution = CosimExecution.from_ssp_file("vereniki.ssp", {step_ns})      # step in ns
+execution.simulate_until({end_ns})
+```
+
+libcosim's fixed-step algorithm steps every FMU and then transfers the values (Jacobi): one
+step of delay per connection. The suite's own master reproduces it with
+`vereniki-cosim run FILE --algorithm jacobi`.
+
+## libcosim command line (`cosim`)
+
+`cosim run OspSystemStructure.xml -b 0 -d {duration}`{scenario_arg}. `cosim` is a C++ host, so
+pythonfmu FMUs need libpython preloaded (see below).
+
+## ecos
+
+```python
+from ecospy import EcosSimulationStructure  # see ecospy's docs; ecos loads SSP only
+```
+or the `ecos` command line shipped in the ecospy wheel on `vereniki.ssp`, with the host
+environment below. ecos ignores FMU step statuses: check the FMUs' log for errors.
+
+## FMPy
+
+Each FMU alone: `fmpy simulate VerenikiPlant.fmu --stop-time {duration}`. The whole system:
+the suite's master, `vereniki-cosim run vereniki.ssp` (or `OspSystemStructure.xml`).
+
+## Hosts that are not Python
+
+A pythonfmu FMU runs on the host's Python interpreter. A C, C++ or Java host (the `cosim` and
+`ecos` command lines, FMU checkers) must be started with that interpreter's library preloaded
+and, if numpy lives in a virtual environment, that environment's site-packages on the path:
+
+```bash
+export LD_PRELOAD=/path/to/libpython3.X.so.1.0
+export PYTHONPATH=/path/to/venv/lib/python3.X/site-packages
+```
+
+Without them the host fails to load the FMU (`undefined symbol: _Py_NoneStruct`) or crashes.
+`vereniki-cosim host-env` prints the exact lines for the machine it runs on.
+"""
+
+
+def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
+    """Write the folder for ``scenario`` into ``dest``; return the files written.
+
+    Raises
+    ------
+    ExportError
+        If an OSP file written does not validate against its XSD.
+    """
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    values = start_values(scenario)
+    written: list[Path] = []
+    for sim in scenario.system.simulators:
+        osp = sim.source.with_name(f"{sim.model.modelName}_OspModelDescription.xml")
+        for src in (sim.source, osp):
+            if src.is_file() and src.resolve() != (dest / src.name).resolve():
+                shutil.copy2(src, dest / src.name)
+            written.append(dest / src.name)
+    structure = dest / "OspSystemStructure.xml"
+    structure.write_bytes(_osp_structure(scenario, values))
+    ssd = dest / "SystemStructure.ssd"
+    ssd.write_bytes(_ssd(scenario, values, prefix=""))
+    ssp = dest / SSP_NAME
+    with zipfile.ZipFile(ssp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", _ssd(scenario, values, prefix="resources/"))
+        for path in written:
+            z.write(path, f"resources/{path.name}")
+    written += [structure, ssd, ssp]
+    if scenario.events:
+        events = dest / "scenario.json"
+        events.write_text(json.dumps(_libcosim_scenario(scenario), indent=2) + "\n")
+        written.append(events)
+    readme = dest / "README.md"
+    readme.write_text(
+        _README.format(
+            title=scenario.title,
+            name=scenario.name,
+            duration=scenario.duration,
+            step=scenario.step,
+            instances=", ".join(s.name for s in scenario.system.simulators),
+            step_ns=round(scenario.step * 1e9),
+            end_ns=round(scenario.duration * 1e9),
+            events_row="| `scenario.json` | the timed events, as a libcosim scenario |\n"
+            if scenario.events
+            else "",
+            scenario_arg=" --scenario scenario.json" if scenario.events else "",
+        )
+    )
+    written.append(readme)
+    problems = validate_osp_system(structure)
+    if problems:
+        raise ExportError("\n".join(problems))
+    return written
