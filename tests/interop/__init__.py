@@ -1,0 +1,1 @@
+"""Third-party runners (libcosim, ecos) for the exported system: no project imports."""
