@@ -229,10 +229,18 @@ pythonfmu FMUs need libpython preloaded (see below).
 ## ecos
 
 ```python
-from ecospy import EcosSimulationStructure  # see ecospy's docs; ecos loads SSP only
+from ecospy import EcosSimulation            # ecos loads SSP only
+sim = EcosSimulation({step}, ssp_path="vereniki.ssp")
+sim.init(parameter_set="scenario")           # without the name ecos ignores the start values
+sim.step({steps})
 ```
-or the `ecos` command line shipped in the ecospy wheel on `vereniki.ssp`, with the host
-environment below. ecos ignores FMU step statuses: check the FMUs' log for errors.
+
+Or the `ecos` command line shipped in the ecospy wheel (`ecospy/binaries/ecos`, without the
+execute bit: copy it and `chmod +x`), with the host environment below:
+`ecos simulate --path vereniki.ssp --startTime 0 --stopTime {stop_cli} --stepSize {step}
+--parameterSet scenario`. It runs int(stopTime/stepSize) steps (the half step added keeps the
+last one), crashes on runs of fewer than 10 steps, and ignores FMU step statuses: check the
+FMUs' log for errors.
 
 ## FMPy
 
@@ -297,6 +305,8 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
             instances=", ".join(s.name for s in scenario.system.simulators),
             step_ns=round(scenario.step * 1e9),
             end_ns=round(scenario.duration * 1e9),
+            steps=scenario.macro_steps,
+            stop_cli=scenario.duration + scenario.step / 2,
             events_row="| `scenario.json` | the timed events, as a libcosim scenario |\n"
             if scenario.events
             else "",

@@ -8,6 +8,7 @@ only the engine's Python package, never the project's code.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -181,9 +182,118 @@ def test_same_trajectory_in_libcosim_and_our_jacobi_from_both_files(
     _same_trajectory(ours_osp, lib_osp)
 
 
+def _ecos(ssp: Path, out: Path) -> pd.DataFrame:
+    proc = _third_party(
+        "ecos_run.py",
+        str(ssp),
+        str(out),
+        "--step",
+        str(STEP),
+        "--duration",
+        str(DURATION),
+        "--record",
+        *RECORD,
+        cwd=ssp.parent,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return pd.read_csv(out)
+
+
+def _ecos_cli(ssp: Path, out: Path, host_env: bool) -> subprocess.CompletedProcess[str]:
+    args = [
+        "run",
+        str(ssp),
+        str(out),
+        "--duration",
+        str(DURATION),
+        "--step",
+        str(STEP),
+        "--record",
+        *RECORD,
+    ] + ([] if host_env else ["--no-host-env"])
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
+    return subprocess.run(
+        [sys.executable, "-c", BLOCK, str(INTEROP / "ecos_cli.py"), *args],
+        cwd=ssp.parent,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+
+
+def test_same_trajectory_in_ecos(exported: Path, tmp_path: Path) -> None:
+    lib = _libcosim(exported / "vereniki.ssp", tmp_path / "lib.csv")
+    ecos = _ecos(exported / "vereniki.ssp", tmp_path / "ecos.csv")
+    # measured: 1.2e-12 m at most; ecos sums its time step by step, libcosim counts nanoseconds
+    _same_trajectory(lib, ecos)
+
+
+def test_ecos_command_line_needs_the_host_env(exported: Path, tmp_path: Path) -> None:
+    """The ecos CLI is a C++ host: the pythonfmu FMUs load only with libpython preloaded."""
+    ok = _ecos_cli(exported / "vereniki.ssp", tmp_path / "with", host_env=True)
+    assert ok.returncode == 0, ok.stderr[-3000:]
+    cli = pd.read_csv(tmp_path / "with" / "ecos_cli.csv")
+    lib = _libcosim(exported / "vereniki.ssp", tmp_path / "lib.csv")
+    assert len(cli) == len(lib)
+    for col in POSE:  # its CSV has 6 decimals: equal to that precision
+        np.testing.assert_allclose(cli[col], lib[col], rtol=0, atol=1e-6, err_msg=col)
+    bad = _ecos_cli(exported / "vereniki.ssp", tmp_path / "without", host_env=False)
+    assert bad.returncode != 0
+    assert "undefined symbol" in bad.stderr + bad.stdout
+
+
 def test_scenario_from_the_exported_ssp_loads(exported: Path, fmu_dir: Path) -> None:
     scenario_file = exported / "mine.toml"
     scenario_file.write_text('duration = 1.0\nstep = 0.05\nsystem = "vereniki.ssp"\n')
     scenario = load_scenario(scenario_file)
     controller = scenario.system.simulator("controller")
     assert controller.initial_values["variant"] == 2  # the exported start values came along
+
+
+def test_events_become_a_libcosim_scenario(fmu_dir: Path, tmp_path: Path) -> None:
+    scenario = tmp_path / "moving.toml"
+    scenario.write_text(
+        "duration = 10.0\nstep = 0.05\n[[events]]\ntime = 4.0\n"
+        'instance = "controller"\nvariable = "reference.x"\nvalue = 2.0\n'
+    )
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "-q", "export", str(scenario), str(out)],
+        cwd=ROOT,
+        env=_env(fmu_dir),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    events = json.loads((out / "scenario.json").read_text())
+    assert events["end"] == 10.0
+    assert events["events"] == [
+        {
+            "time": 4.0,
+            "model": "controller",
+            "variable": "reference.x",
+            "action": "override",
+            "value": 2.0,
+        }
+    ]
+    assert "--scenario scenario.json" in (out / "README.md").read_text()
+
+
+def test_host_env_prints_an_existing_libpython(fmu_dir: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "host-env"],
+        cwd=ROOT,
+        env=_env(fmu_dir),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = dict(line.removeprefix("export ").split("=", 1) for line in proc.stdout.splitlines())
+    assert Path(lines["LD_PRELOAD"]).is_file()
+    assert "libpython" in Path(lines["LD_PRELOAD"]).name
+    assert (Path(lines["PYTHONPATH"]) / "numpy").is_dir()
