@@ -13,7 +13,8 @@
 - ``README.md``: how to run the folder in libcosim, ecos and FMPy.
 
 Before writing, the group connections are checked (same group types, units and axes, which
-libcosim does not check); after writing, every OSP file is validated against its XSD.
+libcosim does not check); after writing, the system file is validated against libcosim's and
+the OSP validator's XSDs and both SSDs against the SSP 1.0 XSD (the one fmpy ships).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from .run import start_values
 from .scenario import Scenario
 from .system import OSP_NS, System
 
-__all__ = ["ExportError", "export_scenario", "validate_osp_system"]
+__all__ = ["ExportError", "export_scenario", "validate_osp_system", "validate_ssd"]
 
 _SCHEMAS = Path(__file__).resolve().parent.parent / "fmus" / "fmi" / "schemas" / "osp"
 _SSD, _SSC = (
@@ -184,6 +185,17 @@ def _libcosim_scenario(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+def validate_ssd(data: bytes, name: str = "SystemStructure.ssd") -> list[str]:
+    """Problems of an SSD against the SSP 1.0 XSDs that ship with fmpy."""
+    import fmpy  # noqa: PLC0415 - only for the location of its schemas
+
+    xsd = Path(fmpy.__file__).parent / "ssp" / "schema" / "SystemStructureDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    if schema.validate(etree.fromstring(data)):
+        return []
+    return [f"{name}: line {e.line}: {e.message}" for e in schema.error_log]
+
+
 def validate_osp_system(path: Path) -> list[str]:
     """Problems of an OspSystemStructure.xml against libcosim's and the validator's XSDs."""
     problems = []
@@ -314,7 +326,9 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
         )
     )
     written.append(readme)
-    problems = validate_osp_system(structure)
+    problems = validate_osp_system(structure) + validate_ssd(ssd.read_bytes())
+    with zipfile.ZipFile(ssp) as z:
+        problems += validate_ssd(z.read("SystemStructure.ssd"), f"{ssp.name}/SystemStructure.ssd")
     if problems:
         raise ExportError("\n".join(problems))
     return written

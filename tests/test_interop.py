@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 from lxml import etree
 
-from orchestrator.export import validate_osp_system
+from orchestrator.export import validate_osp_system, validate_ssd
 from orchestrator.scenario import load_scenario
 from orchestrator.system import SystemError, read_osp_system
 
@@ -126,6 +126,7 @@ def test_export_folder_is_complete_and_valid(exported: Path) -> None:
         assert {f"{model}.fmu", f"{model}_OspModelDescription.xml"} <= names
     assert {"OspSystemStructure.xml", "SystemStructure.ssd", "vereniki.ssp", "README.md"} <= names
     assert validate_osp_system(exported / "OspSystemStructure.xml") == []
+    assert validate_ssd((exported / "SystemStructure.ssd").read_bytes()) == []
     root = etree.parse(str(exported / "OspSystemStructure.xml")).getroot()
     ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
     assert root.findtext("o:Algorithm", namespaces=ns) == "fixedStep"
