@@ -19,6 +19,7 @@ from .export import export_scenario
 from .report import TableOneRow, format_table_one
 from .run import RunError, run_scenario
 from .scenario import ScenarioError, builtin_scenarios, load_scenario
+from .sweep import load_sweep, run_sweep, table_two
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -125,6 +126,27 @@ def _cmd_host_env(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    sweep = load_sweep(args.sweep)
+    out = args.out or Path("runs") / f"sweep-{sweep.name}"
+    bar = None if args.quiet or not sys.stderr.isatty() else _bar
+    rows = run_sweep(
+        sweep, out, scheduler=args.scheduler, workers=args.workers, progress=bar, serial=args.serial
+    )
+    failed = int((rows["status"] != "ok").sum()) if len(rows) else 0
+    if not args.quiet:
+        print(f"{len(rows)} cases in {out / 'cases.csv'} ({failed} failed)")
+        if "controller.mass_error" in rows.columns:
+            print(table_two(rows).drop(columns="success_rate_by_error").to_string(index=False))
+    return 0
+
+
+def _bar(k: int, n: int) -> None:
+    sys.stderr.write(f"\r{k}/{n} cases")
+    sys.stderr.write("\n" if k == n else "")
+    sys.stderr.flush()
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     rows = []
     for case, plain, tul in PAPER_CASES:
@@ -202,6 +224,13 @@ def _parser() -> argparse.ArgumentParser:
         "host-env", parents=[common], help="print LD_PRELOAD/PYTHONPATH for non-Python hosts"
     )
     p.set_defaults(func=_cmd_host_env)
+    p = sub.add_parser("sweep", parents=[common], help="run a sweep of cases on Dask")
+    p.add_argument("sweep", help="built-in sweep name or path to a sweep .toml")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
+    p.add_argument("--out", type=Path, help="folder of cases.csv (default runs/sweep-<name>)")
+    p.add_argument("--serial", action="store_true", help="no Dask: one case after another")
+    p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser(
         "compare", parents=[common], help="run the four paper cases and print Table I"
     )
@@ -218,6 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:
         logging.getLogger("orchestrator.fmu").setLevel(logging.CRITICAL)
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     try:
         return int(args.func(args))
     except ScenarioError as err:

@@ -17,6 +17,7 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from fmpy import extract
@@ -65,6 +66,17 @@ class Event:
     value: Any
 
 
+_UNZIPPED: dict[tuple[str, int], str] = {}
+
+
+def _unzipped(fmu: Path) -> str:
+    """The FMU unpacked once per process (and per file version): a sweep worker reuses it."""
+    key = (str(fmu.resolve()), fmu.stat().st_mtime_ns)
+    if key not in _UNZIPPED or not Path(_UNZIPPED[key]).is_dir():
+        _UNZIPPED[key] = extract(str(fmu))
+    return _UNZIPPED[key]
+
+
 class Slave:
     """One FMU instance: value references by name, typed grouped access, FMU log capture."""
 
@@ -74,7 +86,7 @@ class Slave:
         self.variables = {v.name: v for v in self.model.modelVariables}
         self.log_lines: deque[str] = deque(maxlen=200)
         self._logger = logging.getLogger(f"orchestrator.fmu.{name}")
-        self._unzip = unzip_dir or extract(str(simulator.source))
+        self._unzip = unzip_dir or _unzipped(Path(simulator.source))
         self._fmu = FMU2Slave(
             guid=self.model.guid,
             unzipDirectory=self._unzip,

@@ -1,0 +1,303 @@
+"""Sweeps: many co-simulations of one base scenario over grids of parameters and seeds, on Dask.
+
+A sweep is a TOML file (built-ins in ``orchestrator/sweeps/``)::
+
+    title = "..."
+    seeds = [1, 2, 3]                     # the plant's seed of every case
+    [[variants]]                          # named alternatives: a base scenario + overrides
+    name = "A"
+    scenario = "paper-a"
+    set = { "controller.variant" = 1 }
+    [grid]                                # every combination of these, for every variant
+    "controller.mass_error" = { start = -0.95, stop = 1.0, step = 0.05 }   # or a list
+
+Each case runs a full co-simulation, in a fresh interpreter started by a Dask worker process
+(:func:`run_case`); the rows (the
+case's variant, grid values, seed, status, error, metrics) are appended to ``cases.csv`` as
+they finish, so an interrupted sweep keeps every finished case and a rerun skips them. A case
+that fails is a row with its error, never the end of the sweep. Without a scheduler address a
+``LocalCluster`` of one single-threaded worker process per core is started and shut down.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .scenario import ScenarioError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["Case", "Sweep", "builtin_sweeps", "load_sweep", "run_case", "run_sweep"]
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "sweeps"
+_TOP = {"title", "seeds", "variants", "grid", "duration"}
+_VARIANT = {"name", "scenario", "set"}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One co-simulation of a sweep."""
+
+    case_id: str
+    variant: str
+    scenario: str
+    overrides: dict[str, Any]
+    grid: dict[str, Any]
+    seed: int
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: its cases in a stable order."""
+
+    name: str
+    title: str
+    cases: tuple[Case, ...]
+    grid_keys: tuple[str, ...]
+
+
+def builtin_sweeps() -> dict[str, Path]:
+    """{name: file} of the shipped sweeps."""
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def _values(key: str, spec: Any, problems: list[tuple[str, str]]) -> list[Any]:
+    if isinstance(spec, list) and spec:
+        return spec
+    if isinstance(spec, dict) and set(spec) == {"start", "stop", "step"}:
+        start, stop, step = spec["start"], spec["stop"], spec["step"]
+        numbers = all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec.values()
+        )
+        if numbers and step > 0 and stop >= start:
+            n = math.floor((stop - start) / step + 1e-9)
+            return [round(start + i * step, 12) for i in range(n + 1)]
+    problems.append(
+        (f"grid.{key}", "must be a non-empty list or {start, stop, step} with step > 0")
+    )
+    return []
+
+
+def load_sweep(source: str | Path) -> Sweep:
+    """A built-in sweep by name, or a TOML file; every problem listed in one ScenarioError."""
+    path = builtin_sweeps().get(str(source)) or Path(source)
+    if not path.is_file():
+        raise ScenarioError(
+            str(source),
+            [("", f"no such file or built-in sweep (built-in: {', '.join(builtin_sweeps())})")],
+        )
+    data = tomllib.loads(path.read_text())
+    problems = [(k, "unknown key") for k in data if k not in _TOP]
+    seeds = data.get("seeds", [1])
+    if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) for s in seeds)):
+        problems.append(("seeds", "must be a non-empty list of integers"))
+        seeds = [1]
+    variants = data.get("variants", [])
+    if not variants:
+        problems.append(("variants", "give at least one [[variants]] with a scenario"))
+    for i, v in enumerate(variants):
+        problems += [(f"variants[{i}].{k}", "unknown key") for k in v if k not in _VARIANT]
+        if "scenario" not in v or "name" not in v:
+            problems.append((f"variants[{i}]", "needs a name and a scenario"))
+    grid = {k: _values(k, spec, problems) for k, spec in data.get("grid", {}).items()}
+    if problems:
+        raise ScenarioError(str(path), problems)
+    combos: list[dict[str, Any]] = [{}]
+    for key, values in grid.items():
+        combos = [{**c, key: v} for c in combos for v in values]
+    cases = []
+    extra = {"duration": data["duration"]} if "duration" in data else {}
+    for v in variants:
+        for combo in combos:
+            for seed in seeds:
+                overrides = {**extra, **v.get("set", {}), **combo, "seed": seed}
+                key = json.dumps([v["name"], v["scenario"], overrides], sort_keys=True)
+                case_id = hashlib.sha256(key.encode()).hexdigest()[:16]
+                cases.append(Case(case_id, v["name"], v["scenario"], overrides, combo, seed))
+    return Sweep(path.stem, str(data.get("title", path.stem)), tuple(cases), tuple(grid))
+
+
+def _literal(value: Any) -> str:
+    """A ``--set`` value as TOML reads it back."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return json.dumps(value)  # numbers as they are, strings quoted
+
+
+def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
+    """Run one case and return its row (never raises for a failed case).
+
+    The case runs in a fresh interpreter (``python -m orchestrator run``) started by the worker:
+    pythonfmu serves every FMU of a process from one interpreter and, in 0.7, does not survive
+    several failed FMU instances in one process (measured: a segfault in the garbage collector
+    after the second). A crash of one case is then that case's error, not the worker's end.
+    """
+    row: dict[str, Any] = {
+        "case_id": case.case_id,
+        "variant": case.variant,
+        "scenario": case.scenario,
+        "seed": case.seed,
+        **case.grid,
+    }
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="vereniki_case_") as tmp:
+        cmd = [sys.executable, "-m", "orchestrator", "-q", "run", case.scenario, "--out", tmp]
+        for key, value in case.overrides.items():
+            if key == "duration":
+                cmd += ["--duration", str(value)]
+            else:
+                cmd += ["--set", f"{'plant.seed' if key == 'seed' else key}={_literal(value)}"]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+            run = Path(tmp) / "run.json"
+            record = json.loads(run.read_text()) if run.is_file() else {}
+        except subprocess.TimeoutExpired:
+            proc, record = None, {"status": "failed", "error": f"timed out after {timeout} s"}
+        if proc is not None and proc.returncode == 0 and record.get("status") == "completed":
+            metrics = record["metrics"]
+            row.update(status="ok", error="")
+            row.update({k: v for k, v in metrics.items() if not isinstance(v, (dict, list))})
+            row["weak_reasons"] = "; ".join(metrics.get("weak_reasons") or [])
+        else:
+            detail = record.get("error") or (proc.stderr.strip() if proc else "")
+            code = f"exit {proc.returncode}: " if proc is not None else ""
+            row.update(status="failed", error=f"{code}{detail}"[:2000])
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def _done(path: Path) -> set[str]:
+    if not path.is_file():
+        return set()
+    return set(pd.read_csv(path, usecols=["case_id"])["case_id"].astype(str))
+
+
+def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
+    new = not path.is_file()
+    pd.DataFrame([row]).reindex(columns=columns).to_csv(path, mode="a", header=new, index=False)
+
+
+def _columns(sweep: Sweep) -> list[str]:
+    metrics = [
+        "energy_thrust_squared_kN2s",
+        "energy_thrust_impulse_Ns",
+        "energy_propulsion_J",
+        "entry_time",
+        "crossings",
+        "weak_positioning",
+        "weak_reasons",
+        "max_heading_error_deg_after_entry",
+        "heading_ok",
+        "max_distance_after_entry_m",
+        "rms_distance_after_entry_m",
+        "final_distance_m",
+        "d_init_m",
+        "success",
+    ]
+    return [
+        "case_id",
+        "variant",
+        "scenario",
+        "seed",
+        *sweep.grid_keys,
+        "status",
+        "error",
+        *metrics,
+        "wall_time_s",
+    ]
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: Path | str,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    serial: bool = False,
+) -> pd.DataFrame:
+    """Run every case not yet in ``out/cases.csv``; return all rows (old and new).
+
+    ``serial`` runs the cases one after the other in this process (the reference the parallel
+    run is compared with); otherwise on Dask: the cluster at ``scheduler``, or a
+    ``LocalCluster`` of ``workers`` single-threaded processes (default: one per core).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "cases.csv"
+    todo = [c for c in sweep.cases if c.case_id not in _done(table)]
+    columns = _columns(sweep)
+    total, finished = len(todo), 0
+    if todo and serial:
+        for case in todo:
+            _append(table, run_case(case), columns)
+            finished += 1
+            if progress:
+                progress(finished, total)
+    elif todo:
+        from dask.distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+
+        cluster = None
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+            )
+        client = Client(scheduler or cluster)
+        try:
+            futures = [
+                client.submit(run_case, c, pure=False, key=f"case-{c.case_id}") for c in todo
+            ]
+            for future in as_completed(futures):
+                _append(table, future.result(), columns)
+                finished += 1
+                if progress:
+                    progress(finished, total)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
+
+
+def table_two(rows: pd.DataFrame, key: str = "controller.mass_error") -> pd.DataFrame:
+    """Per variant: the success rate over seeds at each mass error, and the worst mass error
+    tolerated — the most negative e such that every grid point from e up to 0 succeeds on every
+    seed (the paper's "max error in mass that the controller tolerates")."""
+    ok = rows[rows["status"] == "ok"].copy()
+    ok["success"] = ok["success"].astype(str).str.lower().isin(("true", "1", "1.0"))
+    out = []
+    for variant, group in ok.groupby("variant", sort=False):
+        rate = group.groupby(key)["success"].mean().sort_index()
+        worst = None
+        for e in sorted((e for e in rate.index if e <= 0), reverse=True):
+            if rate[e] < 1.0:
+                break
+            worst = e
+        out.append(
+            {
+                "variant": variant,
+                "worst_tolerated": worst,
+                "cases": len(group),
+                "seeds": group["seed"].nunique(),
+                "success_rate_by_error": rate.to_dict(),
+            }
+        )
+    return pd.DataFrame(out)
