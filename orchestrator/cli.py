@@ -86,7 +86,7 @@ def _print_metrics(result: Any) -> None:
 def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set or [], args.algorithm, args.duration)
     scenario = load_scenario(args.scenario, overrides=overrides)
-    result = run_scenario(scenario, out=args.out, progress=not args.quiet)
+    result = run_scenario(scenario, out=args.out, progress=not args.quiet, plots=not args.no_plots)
     if not args.quiet:
         _print_metrics(result)
     return 0
@@ -207,6 +207,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="master algorithm")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--no-plots", action="store_true", help="skip the plots (faster)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser(
         "export", parents=[common], help="write a folder that libcosim, ecos and FMPy run"

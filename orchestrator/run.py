@@ -27,7 +27,6 @@ import pandas as pd
 
 from .master import Execution, SimulationError
 from .metrics import Metrics, compute_metrics
-from .plots import plot_all
 from .recording import Recorder
 from .report import write_report
 from .scenario import Scenario, load_scenario
@@ -208,8 +207,11 @@ def run_scenario(
         metrics=metrics.as_dict(),
         real_time_factor=scenario.duration / wall_time if wall_time > 0 else None,
     )
-    figures = (
-        plot_all(
+    figures: list[Path] = []
+    if plots:
+        from .plots import plot_all  # noqa: PLC0415 - matplotlib only when a run wants plots
+
+        figures = plot_all(
             signals,
             run_dir / "plots",
             target=scenario.target,
@@ -217,9 +219,6 @@ def run_scenario(
             thrust_max=thrust_max,
             run_label=scenario.name,
         )
-        if plots
-        else []
-    )
     summary = {
         "scenario": scenario.name,
         "seed": scenario.seed,

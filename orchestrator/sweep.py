@@ -157,7 +157,17 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
     }
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="vereniki_case_") as tmp:
-        cmd = [sys.executable, "-m", "orchestrator", "-q", "run", case.scenario, "--out", tmp]
+        cmd = [
+            sys.executable,
+            "-m",
+            "orchestrator",
+            "-q",
+            "run",
+            case.scenario,
+            "--out",
+            tmp,
+            "--no-plots",
+        ]
         for key, value in case.overrides.items():
             if key == "duration":
                 cmd += ["--duration", str(value)]
