@@ -68,8 +68,10 @@ def _sources(spec: FmuSpec) -> list[tuple[str, Path]]:
 
 
 def _docs(spec: FmuSpec) -> list[Path]:
-    """The wrapper folder's Markdown docs, shipped in the FMU's ``documentation/``."""
-    return sorted((HERE / spec.package).glob("*.md"))
+    """The FMU's own Markdown doc (``spec.doc``), shipped in its ``documentation/``.
+
+    One wrapper folder may hold several FMUs (controller/): each ships its own doc only."""
+    return [HERE / spec.package / spec.doc]
 
 
 def source_hash(spec: FmuSpec) -> str:

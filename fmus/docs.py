@@ -1,8 +1,9 @@
 """Interface tables of the FMUs, generated from their model descriptions.
 
 ``python -m fmus.docs [FMU_DIR]`` rewrites the table between the ``<!-- interface:begin -->`` and
-``<!-- interface:end -->`` markers of each wrapper's README from the built FMU, so the documented
-interface is the built one (a test fails when they differ).
+``<!-- interface:end -->`` markers of each FMU's doc (``FmuSpec.doc`` in its wrapper folder,
+README.md unless named) from the built FMU, so the documented interface is the built one (a test
+fails when they differ).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ def update_readme(readme: Path, fmu: Path) -> bool:
 def main(argv: list[str]) -> int:
     fmu_dir = Path(argv[0]) if argv else DEFAULT_DEST
     for spec in CATALOGUE:
-        readme = HERE / spec.package / "README.md"
+        readme = HERE / spec.package / spec.doc
         changed = update_readme(readme, fmu_dir / f"{spec.model_name}.fmu")
         print(f"{readme}: {'updated' if changed else 'up to date'}")
     return 0

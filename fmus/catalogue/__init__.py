@@ -11,9 +11,10 @@ from __future__ import annotations
 from .allocator import allocator
 from .common import Contract, FmuSpec
 from .controller import controller
+from .pid import pid
 from .plant import plant
 
 __all__ = ["CATALOGUE", "Contract", "FmuSpec"]
 
-CATALOGUE: tuple[FmuSpec, ...] = (plant(), controller(), allocator())
+CATALOGUE: tuple[FmuSpec, ...] = (plant(), controller(), allocator(), pid())
 """Every FMU ``build_fmus.py`` builds, in build order."""

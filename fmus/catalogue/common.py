@@ -46,6 +46,7 @@ class FmuSpec:
     contract: tuple[Contract, ...]
     osp_groups: tuple[OspGroup, ...]
     contract_prefixes: tuple[str, ...] = field(default=())  # "wind." …: parameters that must exist
+    doc: str = "README.md"  # its documentation in the wrapper folder (interface table markers)
 
 
 def vector(prefix: str, axes: tuple[tuple[str, str, str], ...], causality: str) -> list[Contract]:
