@@ -26,6 +26,7 @@ EXPECTED = {
     "station-keeping",
     "jet-failure",
     "gnss-dropout",
+    "paper-pid",
 }
 GOOD = """
 title = "a user's scenario"
