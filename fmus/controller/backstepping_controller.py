@@ -8,10 +8,14 @@ one controller sample on the inputs it was given. Interface table: ``fmus/contro
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, ClassVar
+
 import numpy as np
 
 from ..fmi.slave import SuiteSlave, Var, vector_vars
 from ..numerics import backstepping as bs
+from ..numerics.parameters import ParamSet
 
 __all__ = ["BacksteppingController"]
 
@@ -34,7 +38,7 @@ class BacksteppingController(SuiteSlave):
         "Backstepping dynamic-positioning controller for Vereniki (case A: first-order, "
         "case B: second-order force dynamics), with an optional EKF observer"
     )
-    parameter_set = bs.ControllerParams
+    parameter_set: ClassVar[type[ParamSet] | None] = bs.ControllerParams
 
     @classmethod
     def interface(cls) -> list[Var]:
@@ -85,16 +89,22 @@ class BacksteppingController(SuiteSlave):
             gnss_ok=bool(self.values["gnss_ok"]),
         )
 
+    def _law(self) -> tuple[Callable[[Any], Any], Callable[[], Any], Callable[..., Any]]:
+        """The numerics behind this wrapper: (model from parameters, initial state, sample)."""
+        return bs.ControllerModel.from_params, bs.controller_init, bs.control_step
+
     def setup(self, start_time: float) -> None:
-        self._model = bs.ControllerModel.from_params(self.parameters(bs.ControllerParams))
-        self._state = bs.controller_init()
+        from_params, init, self._sample = self._law()
+        assert self.parameter_set is not None
+        self._model = from_params(self.parameters(self.parameter_set))
+        self._state = init()
         # Outputs at initialization from the start inputs; the filters and the observer start
         # at the first step's inputs (a start value is no measurement).
-        _, out = bs.control_step(self._model, self._state, self._inputs(), 0.0)
+        _, out = self._sample(self._model, self._state, self._inputs(), 0.0)
         self._publish(out)
 
     def advance(self, current_time: float, step_size: float) -> None:
-        self._state, out = bs.control_step(self._model, self._state, self._inputs(), step_size)
+        self._state, out = self._sample(self._model, self._state, self._inputs(), step_size)
         self._publish(out)
 
     def _publish(self, out: bs.ControllerOutputs) -> None:
