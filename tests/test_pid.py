@@ -4,10 +4,7 @@ heading wrap, bad input; its wrapper, its built FMU, and the one-line swap in th
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import subprocess
-import sys
 import zipfile
 from functools import cache
 from pathlib import Path
@@ -33,24 +30,17 @@ from fmus.numerics.kinematics import rotation
 from fmus.numerics.parameters import from_flat, specs
 
 from .conftest import ROOT, run_fmus
+from .test_backstepping import _rk4
 from .test_controller_fmu import INPUTS, OUTPUTS, STEPS, H, input_sequence
+from .test_master import _run as _run_master
 
 START_ETA = np.array([-20.0, -20.0, math.radians(-20.0)])
 START_NU = np.array([0.1, -0.1, -0.01])
 ZERO3 = np.zeros(3)
-RUNNER = Path(__file__).resolve().parent / "master_runner.py"
 
 
 def _model(**flat: object) -> pid.PidModel:
     return pid.PidModel.from_params(from_flat(pid.PidParams, flat))
-
-
-def _rk4(f, x, h):  # type: ignore[no-untyped-def]
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 # ------------------------------------------------------------------ the exact loop
@@ -674,18 +664,7 @@ def test_swapping_the_controller_is_one_line_of_the_system_file(
         "order": ["plant", "controller", "allocator"],
         "record": record,
     }
-    cfg, out = tmp_path / "master.json", tmp_path / "master.out.json"
-    cfg.write_text(json.dumps(config))
-    proc = subprocess.run(
-        [sys.executable, str(RUNNER), str(cfg), str(out)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    result = json.loads(out.read_text())
+    result = _run_master(tmp_path, **config)
     assert result["error"] is None
     rows = np.array(result["rows"])
     t, distance = rows[:, 0], np.hypot(rows[:, 1], rows[:, 2])
