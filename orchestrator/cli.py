@@ -138,6 +138,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"{len(rows)} cases in {out / 'cases.csv'} ({failed} failed)")
         if "controller.mass_error" in rows.columns:
             print(table_two(rows).drop(columns="success_rate_by_error").to_string(index=False))
+    if "allocator.tul.a" in rows.columns and len(rows):
+        from .plots import plot_sweep_curve  # noqa: PLC0415 - matplotlib only when plotting
+
+        figure = plot_sweep_curve(rows, out / "tul-a.png")
+        if not args.quiet:
+            print(f"plot: {figure}")
     return 0
 
 

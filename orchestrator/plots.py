@@ -409,3 +409,35 @@ def plot_all(
         except MissingColumnsError as exc:
             logger.warning("skipping %s: %s", name, exc)
     return written
+
+
+def plot_sweep_curve(
+    rows: pd.DataFrame,
+    path: Path | str,
+    *,
+    key: str = "allocator.tul.a",
+    label: str = "TUL parameter a [m]",
+    dpi: int = DPI,
+) -> Path:
+    """Energy ∫ΣJ² against a swept parameter, one line per variant, weak runs marked ×."""
+    fig = Figure(figsize=(8.0, 4.8))
+    ax = fig.add_subplot()
+    ok = rows[rows["status"] == "ok"].sort_values(key)
+    for variant, group in ok.groupby("variant", sort=False):
+        ax.plot(group[key], group["energy_thrust_squared_kN2s"], "o-", label=variant)
+        weak = group["weak_positioning"].astype(str).str.lower().isin(("true", "1", "1.0"))
+        ax.plot(
+            group[key][weak],
+            group["energy_thrust_squared_kN2s"][weak],
+            "x",
+            color="black",
+            markersize=10,
+        )
+    ax.plot([], [], "x", color="black", label="weak positioning")
+    ax.set_xscale("log")
+    ax.set_xlabel(label)
+    ax.set_ylabel("energy ∫ΣJ² dt [kN²·s]")
+    ax.grid(True, which="both", alpha=0.4)
+    ax.legend()
+    fig.suptitle(f"Energy against {key} (one seed per point)")
+    return _save(fig, path, dpi)
