@@ -22,6 +22,7 @@ that fails is a row with its error, never the end of the sweep. Without a schedu
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 import math
 import os
@@ -284,7 +285,10 @@ def run_sweep(
             client.close()
             if cluster is not None:
                 cluster.close()
-    return pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
+    rows = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
+    if importlib.util.find_spec("pyarrow") is not None and len(rows):
+        rows.to_parquet(out / "cases.parquet", index=False)  # and Parquet when pyarrow is there
+    return rows
 
 
 def table_two(rows: pd.DataFrame, key: str = "controller.mass_error") -> pd.DataFrame:
