@@ -74,21 +74,16 @@ def _third_party(script: str, *args: str, cwd: Path) -> subprocess.CompletedProc
     )
 
 
-def _libcosim(config: Path, out: Path) -> pd.DataFrame:
-    proc = _third_party(
-        "libcosim_run.py",
-        str(config),
-        str(out),
-        "--step",
-        str(STEP),
-        "--duration",
-        str(DURATION),
-        "--record",
-        *RECORD,
-        cwd=config.parent,
-    )
+def _engine(script: str, config: Path, out: Path) -> pd.DataFrame:
+    """A third-party runner's CSV of RECORD at every step of the exported run."""
+    args = ["--step", str(STEP), "--duration", str(DURATION), "--record", *RECORD]
+    proc = _third_party(script, str(config), str(out), *args, cwd=config.parent)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return pd.read_csv(out)
+
+
+def _libcosim(config: Path, out: Path) -> pd.DataFrame:
+    return _engine("libcosim_run.py", config, out)
 
 
 def _ours(config: Path, fmu_dir: Path, tmp: Path) -> pd.DataFrame:
@@ -184,20 +179,7 @@ def test_same_trajectory_in_libcosim_and_our_jacobi_from_both_files(
 
 
 def _ecos(ssp: Path, out: Path) -> pd.DataFrame:
-    proc = _third_party(
-        "ecos_run.py",
-        str(ssp),
-        str(out),
-        "--step",
-        str(STEP),
-        "--duration",
-        str(DURATION),
-        "--record",
-        *RECORD,
-        cwd=ssp.parent,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return pd.read_csv(out)
+    return _engine("ecos_run.py", ssp, out)
 
 
 def _ecos_cli(ssp: Path, out: Path, host_env: bool) -> subprocess.CompletedProcess[str]:
