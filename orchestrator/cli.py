@@ -176,6 +176,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="INSTANCE.VARIABLE=VALUE",
+        help="override a parameter or start value (repeatable)",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     # SUPPRESS: an option given before or after the command is kept either way
@@ -205,12 +214,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", help="built-in name (see `list`) or path to a .toml file")
     p.add_argument("--out", type=Path, help="run folder (default runs/<scenario>-<time>)")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="INSTANCE.VARIABLE=VALUE",
-        help="override a parameter or start value (repeatable)",
-    )
+    _add_set(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="master algorithm")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--no-plots", action="store_true", help="skip the plots (faster)")
@@ -220,12 +224,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", help="built-in name or path to a .toml file")
     p.add_argument("dir", type=Path, help="the folder to write")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="INSTANCE.VARIABLE=VALUE",
-        help="override a parameter or start value (repeatable)",
-    )
+    _add_set(p)
     p.set_defaults(func=_cmd_export)
     p = sub.add_parser(
         "host-env", parents=[common], help="print LD_PRELOAD/PYTHONPATH for non-Python hosts"

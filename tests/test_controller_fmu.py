@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -60,20 +61,28 @@ def _out(out: bs.ControllerOutputs) -> list[float]:
     return [*out.tau_cmd, *out.error, out.lyapunov, *out.estimate]
 
 
-def numerics_run(parameters: dict[str, Any], rows: np.ndarray) -> np.ndarray:
-    """The reference: the numerics called directly, one sample per step."""
-    model = bs.ControllerModel.from_params(from_flat(bs.ControllerParams, parameters))
+def law_run(
+    model: Any, init: Callable[[], Any], sample: Callable[..., Any], rows: np.ndarray
+) -> np.ndarray:
+    """A controller law called directly on ``rows`` of INPUTS: the first at initialization (Δt =
+    0, state discarded, as the wrappers do), then one sample per step."""
 
     def inputs(row: np.ndarray) -> bs.ControllerInputs:
         return bs.ControllerInputs(row[0:3], row[3:6], row[6:9], row[9:12], row[12:15])
 
-    state = bs.controller_init()
-    _, first = bs.control_step(model, state, inputs(rows[0]), 0.0)
+    state = init()
+    _, first = sample(model, state, inputs(rows[0]), 0.0)
     result = [_out(first)]
     for row in rows[1:]:
-        state, out = bs.control_step(model, state, inputs(row), H)
+        state, out = sample(model, state, inputs(row), H)
         result.append(_out(out))
     return np.array(result)
+
+
+def numerics_run(parameters: dict[str, Any], rows: np.ndarray) -> np.ndarray:
+    """The reference: the backstepping numerics called directly, one sample per step."""
+    model = bs.ControllerModel.from_params(from_flat(bs.ControllerParams, parameters))
+    return law_run(model, bs.controller_init, bs.control_step, rows)
 
 
 def _events(rows: np.ndarray) -> list[list[Any]]:
@@ -83,18 +92,19 @@ def _events(rows: np.ndarray) -> list[list[Any]]:
 # ------------------------------------------------------------------ the wrapper in-process
 
 
-def _slave(parameters: dict[str, Any]) -> BacksteppingController:
-    slave = BacksteppingController(instance_name="controller")
+def _slave(parameters: dict[str, Any], cls: type = BacksteppingController) -> Any:
+    slave = cls(instance_name="controller")
     slave.values.update(parameters)
     slave.setup_experiment(0.0)
     slave.enter_initialization_mode()
     return slave
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_wrapper_matches_numerics(case: str) -> None:
-    rows = input_sequence()
-    slave = _slave(CASES[case])
+def wrapper_run(
+    parameters: dict[str, Any], rows: np.ndarray, cls: type = BacksteppingController
+) -> np.ndarray:
+    """A controller wrapper driven in-process on ``rows`` of INPUTS; OUTPUTS after each."""
+    slave = _slave(parameters, cls)
     slave.values.update(dict(zip(INPUTS, rows[0], strict=True)))
     slave.exit_initialization_mode()
     got = [slave.read(OUTPUTS)]
@@ -102,7 +112,15 @@ def test_wrapper_matches_numerics(case: str) -> None:
         slave.values.update(dict(zip(INPUTS, row, strict=True)))
         assert slave.do_step(k * H, H)
         got.append(slave.read(OUTPUTS))
-    np.testing.assert_allclose(np.array(got), numerics_run(CASES[case], rows), rtol=0, atol=1e-12)
+    return np.array(got)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_wrapper_matches_numerics(case: str) -> None:
+    rows = input_sequence()
+    np.testing.assert_allclose(
+        wrapper_run(CASES[case], rows), numerics_run(CASES[case], rows), rtol=0, atol=1e-12
+    )
 
 
 def test_wrapper_defaults_are_the_papers_gains_per_case() -> None:

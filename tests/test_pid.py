@@ -30,8 +30,17 @@ from fmus.numerics.kinematics import rotation
 from fmus.numerics.parameters import from_flat, specs
 
 from .conftest import ROOT, run_fmus
-from .test_backstepping import _rk4
-from .test_controller_fmu import INPUTS, OUTPUTS, STEPS, H, input_sequence
+from .test_backstepping import _rk4, angle, load3, vec3, vel3
+from .test_controller_fmu import (
+    INPUTS,
+    OUTPUTS,
+    STEPS,
+    H,
+    input_sequence,
+    law_run,
+    wrapper_run,
+)
+from .test_controller_fmu import _slave as _controller_slave
 from .test_master import _run as _run_master
 
 START_ETA = np.array([-20.0, -20.0, math.radians(-20.0)])
@@ -267,14 +276,6 @@ def test_heading_error_is_wrapped_and_turns_the_short_way() -> None:
 
 # ------------------------------------------------------------------ properties
 
-finite = st.floats(-1e3, 1e3, allow_nan=False)
-speed = st.floats(-3.0, 3.0, allow_nan=False)
-angle = st.floats(-10.0, 10.0, allow_nan=False)
-force = st.floats(-2e5, 2e5, allow_nan=False)
-vec3 = st.tuples(finite, finite, angle).map(np.array)
-vel3 = st.tuples(speed, speed, st.floats(-0.2, 0.2)).map(np.array)
-load3 = st.tuples(force, force, st.floats(-5e6, 5e6)).map(np.array)
-
 
 @settings(max_examples=60, deadline=None)
 @given(eta=vec3, nu=vel3, tau=load3, eta_r=vec3, nu_r=vel3, observer=st.sampled_from([0, 1]))
@@ -447,45 +448,20 @@ CASES = {
 
 
 def numerics_run(parameters: dict[str, Any], rows: np.ndarray) -> np.ndarray:
-    """The reference: the numerics called directly, one sample per step."""
-    model = _model(**parameters)
-
-    def inputs(row: np.ndarray) -> bs.ControllerInputs:
-        return bs.ControllerInputs(row[0:3], row[3:6], row[6:9], row[9:12], row[12:15])
-
-    def flat(out: bs.ControllerOutputs) -> list[float]:
-        return [*out.tau_cmd, *out.error, out.lyapunov, *out.estimate]
-
-    state = pid.controller_init()
-    _, first = pid.control_step(model, state, inputs(rows[0]), 0.0)
-    result = [flat(first)]
-    for row in rows[1:]:
-        state, out = pid.control_step(model, state, inputs(row), H)
-        result.append(flat(out))
-    return np.array(result)
+    """The reference: the PID numerics called directly, one sample per step."""
+    return law_run(_model(**parameters), pid.controller_init, pid.control_step, rows)
 
 
 def _slave(parameters: dict[str, Any]) -> ModelBasedPidController:
-    slave = ModelBasedPidController(instance_name="controller")
-    slave.values.update(parameters)
-    slave.setup_experiment(0.0)
-    slave.enter_initialization_mode()
-    return slave
+    return _controller_slave(parameters, ModelBasedPidController)  # type: ignore[no-any-return]
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_wrapper_matches_numerics(case: str) -> None:
     rows = input_sequence()
-    slave = _slave(CASES[case])
-    slave.values.update(dict(zip(INPUTS, rows[0], strict=True)))
-    slave.exit_initialization_mode()
-    got = [slave.read(OUTPUTS)]
-    for k, row in enumerate(rows[1:]):
-        slave.values.update(dict(zip(INPUTS, row, strict=True)))
-        assert slave.do_step(k * H, H)
-        got.append(slave.read(OUTPUTS))
+    got = wrapper_run(CASES[case], rows, ModelBasedPidController)
     want = numerics_run(CASES[case], rows)
-    np.testing.assert_allclose(np.array(got), want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     if case == "limits":  # the case does what it is for
         assert np.isclose(np.hypot(want[:, 0], want[:, 1]), 20e3, rtol=1e-12).sum() > 10
 
