@@ -29,7 +29,6 @@ __all__ = [
     "SystemError",
     "check_group_pair",
     "group_members",
-    "group_variables",
     "read_osp_system",
     "read_ssp",
     "read_system",
@@ -130,12 +129,6 @@ def group_members(osp_file: Path, group: str) -> list[GroupMember] | None:
                 for v in element.iter(f"{{{_MD_NS}}}Variable")
             ]
     return None
-
-
-def group_variables(osp_file: Path, group: str) -> list[str] | None:
-    """Variable names of ``group`` (see :func:`group_members`)."""
-    members = group_members(osp_file, group)
-    return None if members is None else [m.ref for m in members]
 
 
 def check_group_pair(
