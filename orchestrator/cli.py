@@ -129,9 +129,13 @@ def _cmd_host_env(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
-    bar = None if args.quiet or not sys.stderr.isatty() else _bar
     rows = run_sweep(
-        sweep, out, scheduler=args.scheduler, workers=args.workers, progress=bar, serial=args.serial
+        sweep,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.quiet,
+        serial=args.serial,
     )
     failed = int((rows["status"] != "ok").sum()) if len(rows) else 0
     if not args.quiet:
@@ -145,12 +149,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"plot: {figure}")
     return 0
-
-
-def _bar(k: int, n: int) -> None:
-    sys.stderr.write(f"\r{k}/{n} cases")
-    sys.stderr.write("\n" if k == n else "")
-    sys.stderr.flush()
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:

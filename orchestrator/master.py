@@ -12,8 +12,12 @@ transfer is one grouped get/set call per FMU and type.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
+import os
+import shutil
+import tempfile
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -66,13 +70,34 @@ class Event:
     value: Any
 
 
+UNPACK_DIR_ENV = "VERENIKI_UNPACK_DIR"
 _UNZIPPED: dict[tuple[str, int], str] = {}
 
 
 def _unzipped(fmu: Path) -> str:
-    """The FMU unpacked once per process (and per file version): a sweep worker reuses it."""
+    """The FMU unpacked once per process and file version, or once per folder.
+
+    With ``$VERENIKI_UNPACK_DIR`` set (a sweep worker sets it for the cases it starts), the FMU
+    is unpacked into ``<dir>/<sha256 of the file>`` once and reused by every later process: a
+    changed FMU has another hash, so a stale copy is never used, and the copy appears by an
+    atomic rename, so concurrent processes never see half of one.
+    """
     key = (str(fmu.resolve()), fmu.stat().st_mtime_ns)
-    if key not in _UNZIPPED or not Path(_UNZIPPED[key]).is_dir():
+    if key in _UNZIPPED and Path(_UNZIPPED[key]).is_dir():
+        return _UNZIPPED[key]
+    shared = os.environ.get(UNPACK_DIR_ENV)
+    if shared:
+        digest = hashlib.sha256(fmu.read_bytes()).hexdigest()[:24]
+        target = Path(shared) / f"{fmu.stem}-{digest}"
+        if not target.is_dir():
+            Path(shared).mkdir(parents=True, exist_ok=True)
+            partial = extract(str(fmu), unzipdir=tempfile.mkdtemp(dir=shared, prefix=".part-"))
+            try:
+                Path(partial).rename(target)
+            except OSError:  # another process was first: use its copy
+                shutil.rmtree(partial, ignore_errors=True)
+        _UNZIPPED[key] = str(target)
+    else:
         _UNZIPPED[key] = extract(str(fmu))
     return _UNZIPPED[key]
 

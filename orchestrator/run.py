@@ -16,7 +16,6 @@ from __future__ import annotations
 import datetime
 import json
 import logging
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from tqdm import tqdm
 
 from .master import Execution, SimulationError
 from .metrics import Metrics, compute_metrics
@@ -100,19 +100,16 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
-def _progress_bar() -> Callable[[int, int], None] | None:
-    if not sys.stderr.isatty():
-        return None
+def _progress_bar() -> tuple[tqdm, Callable[[int, int], None]]:
+    """A tqdm bar over simulated time (standard error, only on a terminal), updated each 1 %."""
+    bar = tqdm(total=100, unit="%", desc="simulating", disable=None, leave=False)
 
     def show(k: int, n: int) -> None:
-        if k == n or k % max(1, n // 100) == 0:
-            done = int(40 * k / n)
-            sys.stderr.write(f"\r[{'#' * done}{'.' * (40 - done)}] {100 * k // n:3d} %")
-            if k == n:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        percent = 100 * k // n
+        if percent > bar.n:
+            bar.update(percent - bar.n)
 
-    return show
+    return bar, show
 
 
 def run_scenario(
@@ -179,9 +176,10 @@ def run_scenario(
     execution.add_observer(recorder)
     for event in scenario.events:
         execution.add_event(event)
+    bar, show = _progress_bar() if progress else (None, None)
     wall = time.perf_counter()
     try:
-        execution.run(scenario.duration, _progress_bar() if progress else None)
+        execution.run(scenario.duration, show)
     except SimulationError as err:
         record.update(
             status="failed", error=str(err), failed_at=err.time, failed_instance=err.instance
@@ -191,6 +189,8 @@ def run_scenario(
         record.update(status="interrupted", interrupted_at=execution.time(execution.k))
         raise
     finally:
+        if bar is not None:
+            bar.close()
         recorder.flush()
         record["wall_time"] = time.perf_counter() - wall
         record["macro_steps_done"] = execution.k

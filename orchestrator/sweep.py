@@ -12,7 +12,7 @@ A sweep is a TOML file (built-ins in ``orchestrator/sweeps/``)::
     "controller.mass_error" = { start = -0.95, stop = 1.0, step = 0.05 }   # or a list
 
 Each case runs a full co-simulation, in a fresh interpreter started by a Dask worker process
-(:func:`run_case`); the rows (the
+(:func:`run_case`), on the FMUs that worker unpacked once for all its cases; the rows (the
 case's variant, grid values, seed, status, error, metrics) are appended to ``cases.csv`` as
 they finish, so an interrupted sweep keeps every finished case and a rerun skips them. A case
 that fails is a row with its error, never the end of the sweep. Without a scheduler address a
@@ -21,11 +21,14 @@ that fails is a row with its error, never the end of the sweep. Without a schedu
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import importlib.util
 import json
+import logging
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -36,7 +39,9 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from tqdm import tqdm
 
+from .master import UNPACK_DIR_ENV
 from .scenario import ScenarioError
 
 if sys.version_info >= (3, 11):
@@ -141,6 +146,25 @@ def _literal(value: Any) -> str:
     return json.dumps(value)  # numbers as they are, strings quoted
 
 
+_WORKER_UNPACK: list[str] = []
+
+
+def _worker_unpack_dir() -> str:
+    """This worker process's folder of unpacked FMUs (made on its first case, removed at exit).
+
+    Every case the worker starts is given it as ``$VERENIKI_UNPACK_DIR``, so the worker unpacks
+    each FMU once and its later cases reuse the copy (see ``master._unzipped``). A folder set
+    by the user in that variable is used as it is (and kept).
+    """
+    if os.environ.get(UNPACK_DIR_ENV):
+        return os.environ[UNPACK_DIR_ENV]
+    if not _WORKER_UNPACK:
+        folder = tempfile.mkdtemp(prefix="vereniki_fmus_")
+        atexit.register(shutil.rmtree, folder, True)
+        _WORKER_UNPACK.append(folder)
+    return _WORKER_UNPACK[0]
+
+
 def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
     """Run one case and return its row (never raises for a failed case).
 
@@ -175,7 +199,10 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
             else:
                 cmd += ["--set", f"{'plant.seed' if key == 'seed' else key}={_literal(value)}"]
         try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+            env = {**os.environ, UNPACK_DIR_ENV: _worker_unpack_dir()}
+            proc = subprocess.run(
+                cmd, capture_output=True, text=True, timeout=timeout, check=False, env=env
+            )
             run = Path(tmp) / "run.json"
             record = json.loads(run.read_text()) if run.is_file() else {}
         except subprocess.TimeoutExpired:
@@ -239,7 +266,7 @@ def run_sweep(
     out: Path | str,
     scheduler: str | None = None,
     workers: int | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: bool = False,
     serial: bool = False,
 ) -> pd.DataFrame:
     """Run every case not yet in ``out/cases.csv``; return all rows (old and new).
@@ -247,48 +274,66 @@ def run_sweep(
     ``serial`` runs the cases one after the other in this process (the reference the parallel
     run is compared with); otherwise on Dask: the cluster at ``scheduler``, or a
     ``LocalCluster`` of ``workers`` single-threaded processes (default: one per core).
+    ``progress`` shows a bar over the cases to run (tqdm, on standard error: cases per second,
+    time left, failures so far).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = out / "cases.csv"
     todo = [c for c in sweep.cases if c.case_id not in _done(table)]
     columns = _columns(sweep)
-    total, finished = len(todo), 0
-    if todo and serial:
-        for case in todo:
-            _append(table, run_case(case), columns)
-            finished += 1
-            if progress:
-                progress(finished, total)
-    elif todo:
-        from dask.distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+    bar = tqdm(total=len(todo), unit="case", desc=sweep.name, disable=not progress or None)
+    failed = 0
 
-        cluster = None
-        if scheduler is None:
-            cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",
-            )
-        client = Client(scheduler or cluster)
-        try:
-            futures = [
-                client.submit(run_case, c, pure=False, key=f"case-{c.case_id}") for c in todo
-            ]
-            for future in as_completed(futures):
-                _append(table, future.result(), columns)
-                finished += 1
-                if progress:
-                    progress(finished, total)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+    def record(row: dict[str, Any]) -> None:
+        nonlocal failed
+        _append(table, row, columns)
+        failed += row["status"] != "ok"
+        bar.set_postfix(failed=failed, refresh=False)
+        bar.update()
+
+    try:
+        if todo and serial:
+            for case in todo:
+                record(run_case(case))
+        elif todo:
+            _run_on_dask(todo, record, scheduler, workers)
+    finally:
+        bar.close()
     rows = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
     if importlib.util.find_spec("pyarrow") is not None and len(rows):
         rows.to_parquet(out / "cases.parquet", index=False)  # and Parquet when pyarrow is there
     return rows
+
+
+def _run_on_dask(
+    todo: list[Case],
+    record: Callable[[dict[str, Any]], None],
+    scheduler: str | None,
+    workers: int | None,
+) -> None:
+    """Submit the cases to the cluster at ``scheduler`` (or a LocalCluster started and shut
+    down here) and record each row as its case finishes."""
+    from dask.distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.WARNING,
+        )
+    client = Client(scheduler or cluster)
+    try:
+        futures = [client.submit(run_case, c, pure=False, key=f"case-{c.case_id}") for c in todo]
+        for future in as_completed(futures):
+            record(future.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def table_two(rows: pd.DataFrame, key: str = "controller.mass_error") -> pd.DataFrame:

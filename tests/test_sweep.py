@@ -11,6 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from orchestrator.master import UNPACK_DIR_ENV, _unzipped
 from orchestrator.scenario import ScenarioError
 from orchestrator.sweep import load_sweep, table_two
 
@@ -33,8 +34,10 @@ set = { "plant.mass" = -1.0 }
 """
 
 
-def _sweep(path: Path, out: Path, fmu_dir: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)}
+def _sweep(
+    path: Path, out: Path, fmu_dir: Path, *extra: str, **env_extra: str
+) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir), **env_extra}
     return subprocess.run(
         [sys.executable, "-m", "orchestrator", "-q", "sweep", str(path), "--out", str(out), *extra],
         cwd=ROOT,
@@ -52,8 +55,17 @@ def test_cluster_rows_equal_serial_rows_and_failures_are_recorded(
     path = tmp_path / "small.toml"
     path.write_text(SWEEP)
     assert len(load_sweep(path).cases) == 2 * 2 * 2
-    serial = _sweep(path, tmp_path / "serial", fmu_dir, "--serial")
+    unpacked = tmp_path / "unpacked"
+    serial = _sweep(
+        path, tmp_path / "serial", fmu_dir, "--serial", **{UNPACK_DIR_ENV: str(unpacked)}
+    )
     assert serial.returncode == 0, serial.stderr[-3000:]
+    # one worker, eight cases: each of the three FMUs was unpacked once, then reused
+    assert sorted(p.name.split("-")[0] for p in unpacked.iterdir()) == [
+        "BacksteppingController",
+        "ThrustAllocator",
+        "VerenikiPlant",
+    ]
     parallel = _sweep(path, tmp_path / "parallel", fmu_dir, "--workers", "2")
     assert parallel.returncode == 0, parallel.stderr[-3000:]
     a = pd.read_csv(tmp_path / "serial" / "cases.csv").set_index("case_id").sort_index()
@@ -92,3 +104,18 @@ def test_bad_sweep_file_is_one_error(tmp_path: Path) -> None:
         load_sweep(path)
     keys = {k for k, _ in info.value.problems}
     assert {"colour", "seeds", "variants", "grid.controller.mass_error"} <= keys
+
+
+def test_a_shared_unpack_folder_is_keyed_by_content(
+    fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(UNPACK_DIR_ENV, str(tmp_path / "shared"))
+    fmu = tmp_path / "Allocator.fmu"
+    fmu.write_bytes((fmu_dir / "ThrustAllocator.fmu").read_bytes())
+    first = _unzipped(fmu)
+    assert (Path(first) / "modelDescription.xml").is_file()
+    fmu.write_bytes((fmu_dir / "VerenikiPlant.fmu").read_bytes())  # same name, new content
+    second = _unzipped(fmu)
+    assert second != first
+    assert "VerenikiPlant" in (Path(second) / "modelDescription.xml").read_text()
+    assert not list((tmp_path / "shared").glob(".part-*"))
