@@ -81,6 +81,12 @@ def _print_metrics(result: Any) -> None:
         f"energy {energy} | entry {entry} | weak positioning: "
         f"{weak} | wall {result.wall_time:.1f} s"
     )
+    for w in m.windows:
+        print(
+            f"window {w.name!r} [{w.start_s:g}, {w.end_s:g}] s: max distance "
+            f"{w.max_distance_m:.2f} m, max heading error {w.max_heading_error_deg:.2f}° | "
+            f"held: {'yes' if w.held else 'no'}"
+        )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -250,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = logging.INFO if args.verbose else logging.ERROR if args.quiet else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:
-        logging.getLogger("orchestrator.fmu").setLevel(logging.CRITICAL)
+        logging.getLogger("orchestrator.fmu").setLevel(logging.CRITICAL + 1)  # in the error
         logging.getLogger("distributed").setLevel(logging.WARNING)
     try:
         return int(args.func(args))

@@ -46,18 +46,36 @@ _TYPES = ("Real", "Integer", "Boolean")
 
 
 class SimulationError(RuntimeError):
-    """An FMU failed: which instance, at what time, in which FMI call, with what status."""
+    """An FMU failed: which instance, at what time, in which FMI call, with what status.
+
+    The message leads with the FMU's own reason (its last ``[error]`` log line: for the suite's
+    FMUs, the variable, its value and what is allowed), then the rest of its log, without the
+    FMI wrapper's generic "Fatal py exception" lines (kept in :attr:`log`).
+    """
 
     def __init__(
         self, instance: str, time: float, function: str, status: str, log: Sequence[str]
     ) -> None:
         self.instance, self.time, self.function, self.status = instance, time, function, status
         self.log = list(log)
-        lines = "".join(f"\n    {line}" for line in self.log[-10:])
+        errors = [line.removeprefix("[error] ") for line in self.log if line.startswith("[error]")]
+        self.reason = errors[-1].removeprefix(f"{instance}: ") if errors else None
+        shown = [
+            line
+            for line in self.log[-10:]
+            if not _is_wrapper_noise(line) and line != f"[error] {errors[-1] if errors else ''}"
+        ]
+        lines = "".join(f"\n    {line}" for line in shown)
         super().__init__(
-            f"FMU instance '{instance}' failed at t = {time:g} s: {function} "
-            f"returned {status}" + (f"; its log:{lines}" if lines else "")
+            f"FMU instance '{instance}' failed at t = {time:g} s ({function} returned {status})"
+            + (f": {self.reason}" if self.reason else "")
+            + (f"\n  its log:{lines}" if lines else "")
         )
+
+
+def _is_wrapper_noise(line: str) -> bool:
+    """pythonfmu's own line for every Python exception: it says nothing the FMU did not."""
+    return "Fatal py exception encountered" in line
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,10 @@ target centre; r the target radius):
   tolerance): how often the limit binds, free of the jet's lag.
 - A failed jet (its thrust decaying to 0, its command 0) is not at its limit.
 
+- **window** (a scenario's ``[[windows]]``, e.g. from a jet's failure to the end): over the
+  samples with start ≤ t_k ≤ end, the max and RMS distance, the max heading error, whether every
+  sample is inside the circle, whether the heading stays within ±10°, and ``held``, both.
+
 The energy integrals are the plant's cumulative outputs, read from the last row
 (``shared/spec/platform.md``, "Energy"): thrust-squared reported in kN²·s (N²·s / 1e6), the
 impulse in N·s, the propulsion energy in J.
@@ -84,6 +88,7 @@ __all__ = [
     "TUL_LIMIT_COLUMN",
     "Metrics",
     "MissingColumnsError",
+    "WindowMetrics",
     "command_column",
     "compute_metrics",
     "count_crossings",
@@ -160,6 +165,26 @@ def entry_index(inside: NDArray[np.bool_]) -> int | None:
 
 
 @dataclass(frozen=True)
+class WindowMetrics:
+    """How the platform held its target over one time window (module docstring: "window")."""
+
+    name: str
+    start_s: float  # s
+    end_s: float  # s
+    samples: int  # count
+    max_distance_m: float  # m
+    rms_distance_m: float  # m
+    max_heading_error_deg: float  # deg
+    inside: bool  # every sample within the radius
+    heading_ok: bool  # every sample within ±10°
+
+    @property
+    def held(self) -> bool:
+        """Inside the circle and within the heading tolerance for the whole window."""
+        return self.inside and self.heading_ok
+
+
+@dataclass(frozen=True)
 class Metrics:
     """What a run achieved, from the plant's true state (module docstring: the definitions).
 
@@ -189,6 +214,8 @@ class Metrics:
         command was not recorded are absent.
     duration_s, radius_m, at_limit_rtol
         t_last − t0, and the target radius and at-limit band ε the metrics were computed with.
+    windows
+        One :class:`WindowMetrics` per window the scenario asked for.
     """
 
     energy_thrust_squared_kN2s: float | None  # kN²·s: ∫ Σ J_i² dt / 1e6
@@ -209,6 +236,7 @@ class Metrics:
     duration_s: float  # s
     radius_m: float  # m
     at_limit_rtol: float  # fraction: ε of time_at_limit
+    windows: tuple[WindowMetrics, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -222,6 +250,7 @@ class Metrics:
         out["time_at_limit"] = {k: float(v) for k, v in self.time_at_limit.items()}
         out["time_command_at_limit"] = {k: float(v) for k, v in self.time_command_at_limit.items()}
         out["success"] = self.success
+        out["windows"] = [{**asdict(w), "held": w.held} for w in self.windows]
         return out
 
 
@@ -270,6 +299,7 @@ def compute_metrics(
     radius: float = 5.0,
     thrust_max: float = 20_000.0,
     at_limit_rtol: float = AT_LIMIT_RTOL,
+    windows: Sequence[tuple[str, float, float]] = (),
 ) -> Metrics:
     """The metrics of a recorded run.
 
@@ -290,6 +320,8 @@ def compute_metrics(
         J_max [N], each jet's thrust limit.
     at_limit_rtol
         ε, the relative band below the limit that counts as "at the limit" (module docstring).
+    windows
+        (name, start [s], end [s]) of each window to assess (module docstring: "window").
 
     Raises
     ------
@@ -364,4 +396,31 @@ def compute_metrics(
         duration_s=float(t[-1] - t[0]),
         radius_m=float(radius),
         at_limit_rtol=float(at_limit_rtol),
+        windows=tuple(_window(window, t, distance, psi - psi_R, radius) for window in windows),
+    )
+
+
+def _window(
+    window: tuple[str, float, float],
+    t: NDArray[np.float64],
+    distance: NDArray[np.float64],
+    heading_error: NDArray[np.float64],
+    radius: float,
+) -> WindowMetrics:
+    name, start, end = window
+    chosen = (t >= start) & (t <= end)
+    if not np.any(chosen):
+        raise ValueError(f"window {name!r} [{start}, {end}] s holds no recorded sample")
+    d = distance[chosen]
+    heading = math.degrees(float(np.max(np.abs(wrap_angle(heading_error[chosen])))))
+    return WindowMetrics(
+        name=name,
+        start_s=float(start),
+        end_s=float(end),
+        samples=int(np.count_nonzero(chosen)),
+        max_distance_m=float(np.max(d)),
+        rms_distance_m=float(np.sqrt(np.mean(d**2))),
+        max_heading_error_deg=heading,
+        inside=bool(np.all(d <= radius)),
+        heading_ok=heading <= HEADING_TOLERANCE_DEG,
     )

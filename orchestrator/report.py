@@ -210,6 +210,31 @@ def write_report(
         lines.append("(none given)")
     lines += ["", "## Metrics (true state)", ""]
     lines += _table(("metric", "value", "unit"), _metric_rows(metrics))
+    if metrics.windows:
+        lines += ["", "## Windows", ""]
+        lines += _table(
+            (
+                "window",
+                "from [s]",
+                "to [s]",
+                "max distance [m]",
+                "RMS distance [m]",
+                "max heading error [deg]",
+                "held",
+            ),
+            [
+                (
+                    w.name,
+                    f"{w.start_s:g}",
+                    f"{w.end_s:g}",
+                    f"{w.max_distance_m:.3f}",
+                    f"{w.rms_distance_m:.3f}",
+                    f"{w.max_heading_error_deg:.2f}",
+                    _flag(w.held),
+                )
+                for w in metrics.windows
+            ],
+        )
     lines += ["", "## Verdict", ""]
     if metrics.weak_positioning:
         lines.append(f"**Weak positioning: yes** — {'; '.join(metrics.weak_reasons)}.")

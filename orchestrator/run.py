@@ -200,7 +200,11 @@ def run_scenario(
     signals = pd.read_csv(run_dir / "signals.csv")
     thrust_max = _start(scenario, "plant", "thrust_max", _THRUST_MAX_DEFAULT)
     metrics = compute_metrics(
-        signals, target=scenario.target, radius=scenario.radius, thrust_max=thrust_max
+        signals,
+        target=scenario.target,
+        radius=scenario.radius,
+        thrust_max=thrust_max,
+        windows=scenario.windows,
     )
     record.update(
         status="completed",

@@ -56,7 +56,9 @@ _TOP = {
     "parameters",
     "events",
     "record",
+    "windows",
 }
+_WINDOW = {"name", "start", "end"}
 _TARGET = {"x", "y", "psi", "radius"}
 _EVENT = {"time", "instance", "variable", "value"}
 _RECORD = {"interval", "variables"}
@@ -93,6 +95,8 @@ class Scenario:
     record_every: int
     record: dict[str, list[str]]
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
+    windows: tuple[tuple[str, float, float], ...] = ()
+    """(name, start [s], end [s]): time windows assessed on their own (a fault, a gap)."""
 
     @property
     def macro_steps(self) -> int:
@@ -294,6 +298,8 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
         if not found and _number(t):
             events.append(Event(float(t), ev["instance"], ev["variable"], ev["value"]))
 
+    windows = _windows(data.get("windows") or [], duration, problems)
+
     record = data.get("record", {})
     problems += _unknown(record, _RECORD, "record.")
     interval = record.get("interval", step)
@@ -346,4 +352,36 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
         record_every=every,
         record=chosen,
         raw=data,
+        windows=windows,
     )
+
+
+def _windows(
+    entries: Any, duration: float | None, problems: list[tuple[str, str]]
+) -> tuple[tuple[str, float, float], ...]:
+    """The ``[[windows]]``: a name, a start and an optional end (default: the run's end)."""
+    if not isinstance(entries, list):
+        problems.append(("windows", "must be an array of tables [[windows]]"))
+        return ()
+    windows = []
+    for i, w in enumerate(entries):
+        key = f"windows[{i}]"
+        if not isinstance(w, dict):
+            problems.append((key, "must be a table with name, start and optionally end"))
+            continue
+        problems += _unknown(w, _WINDOW, f"{key}.")
+        name: Any = w.get("name")
+        start: Any = w.get("start")
+        end: Any = w.get("end", duration)
+        bad = len(problems)
+        if not (isinstance(name, str) and name):
+            problems.append((f"{key}.name", f"must be a non-empty string, not {name!r}"))
+        if not (_number(start) and start >= 0 and (duration is None or start < duration)):
+            problems.append(
+                (f"{key}.start", f"must be within the run [0, {duration}) s, not {start!r}")
+            )
+        elif not (_number(end) and end > start and (duration is None or end <= duration)):
+            problems.append((f"{key}.end", f"must be in ({start}, {duration}] s, not {end!r}"))
+        if len(problems) == bad:
+            windows.append((str(name), float(start), float(end)))
+    return tuple(windows)

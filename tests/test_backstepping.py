@@ -326,3 +326,25 @@ def test_non_finite_input_is_refused_and_state_kept(field: str) -> None:
     assert f"{prefix}." in str(info.value)
     again, _ = bs.control_step(model, state, good, 0.05)  # the state given is still usable
     assert again.observer is not None
+
+
+@pytest.mark.parametrize("variant", [1, 2])
+def test_inputs_that_overflow_the_law_are_refused_not_published_as_inf(variant: int) -> None:
+    model = _model(variant=variant, observer=0)
+    state, _ = bs.control_step(
+        model,
+        bs.controller_init(),
+        bs.ControllerInputs(START_ETA, START_NU, ZERO3, ZERO3, ZERO3),
+        0.05,
+    )
+    far = np.array([1e200, 0.0, 0.0])
+    with pytest.raises(InputError, match=r"input out of range: reference\.x = 1e\+200: too large"):
+        bs.control_step(
+            model, state, bs.ControllerInputs(START_ETA, START_NU, ZERO3, far, ZERO3), 0.05
+        )
+    # 1e30 m is absurd but does not overflow: a finite command (the allocator saturates it)
+    big = np.array([1e30, 0.0, 0.0])
+    _, out = bs.control_step(
+        model, state, bs.ControllerInputs(START_ETA, START_NU, ZERO3, big, ZERO3), 0.05
+    )
+    assert out.finite()

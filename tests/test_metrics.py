@@ -325,3 +325,32 @@ def test_entry_index_is_the_start_of_the_final_inside_run(inside: list[bool]) ->
     assert k == 0 or not flags[k - 1]
     changes = sum(a != b for a, b in itertools.pairwise(inside))
     assert count_crossings(flags) == changes
+
+
+def test_window_sees_only_its_samples_and_wraps_the_heading() -> None:
+    """Inside at 1 m until 200 s, a 6 m excursion at 300 s, the heading 179° against −179°."""
+    t = _time(400.0)
+    x = np.where(np.abs(t - 300.0) < 1.0, 6.0, 1.0)
+    psi = np.where(t >= 100.0, math.radians(-179.0), 0.0)
+    m = compute_metrics(
+        _run(t, x, psi=psi),
+        target=(0.0, 0.0, math.radians(179.0)),
+        windows=[("before", 100.0, 200.0), ("excursion", 250.0, 400.0)],
+    )
+    before, excursion = m.windows
+    assert before.samples == 2001
+    assert before.max_distance_m == pytest.approx(1.0)
+    assert before.rms_distance_m == pytest.approx(1.0)
+    assert before.max_heading_error_deg == pytest.approx(2.0)
+    assert before.held
+    assert excursion.max_distance_m == pytest.approx(6.0)
+    assert not excursion.inside
+    assert excursion.heading_ok
+    assert not excursion.held
+    record = json.loads(json.dumps(m.as_dict()))
+    assert [w["held"] for w in record["windows"]] == [True, False]
+
+
+def test_a_window_without_samples_is_an_error() -> None:
+    with pytest.raises(ValueError, match=r"window 'late' .* holds no recorded sample"):
+        compute_metrics(_run(_time(10.0), 0.0), windows=[("late", 20.0, 30.0)])

@@ -654,3 +654,15 @@ def test_swapping_the_controller_is_one_line_of_the_system_file(
     assert np.count_nonzero(np.diff((distance > 5.0).astype(int))) == 1  # no weak positioning
     assert 1e4 < energy < 1.28e5  # measured 2.79e4: the PID does not saturate all the way
     assert np.any(rows[:, 5] != 0.0)  # the PID did command
+
+
+def test_inputs_that_overflow_the_law_are_refused() -> None:
+    model = _model(observer=0)
+    far = np.array([0.0, -1e200, 0.0])
+    with pytest.raises(InputError, match=r"input out of range: pose_meas\.y = -1e\+200"):
+        pid.control_step(
+            model,
+            pid.controller_init(),
+            bs.ControllerInputs(far, START_NU, ZERO3, ZERO3, ZERO3),
+            0.05,
+        )

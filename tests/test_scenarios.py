@@ -104,6 +104,10 @@ def _scenario(top: dict[str, object], extra: str = "") -> str:
         ),
         ({}, "[[events]]\ntime = 0.5\ninstance = 'plant'", "events[0]", "missing value, variable"),
         ({}, "[record]\ninterval = 0.07", "record.interval", "multiple of step"),
+        ({}, "[[windows]]\nname = 'w'\nstart = 1.0", "windows[0].start", "within the run"),
+        ({}, "[[windows]]\nname = 'w'\nstart = 0.5\nend = 0.2", "windows[0].end", "(0.5, 1.0]"),
+        ({}, "[[windows]]\nstart = 0.5", "windows[0].name", "non-empty string"),
+        ({}, "[[windows]]\nname = 'w'\nstart = 0.5\nto = 1", "windows[0].to", "unknown key"),
         ({}, "[record.variables]\nplant = ['pose.q*']", "record.variables.plant", "matches no"),
     ],
 )

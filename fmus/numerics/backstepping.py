@@ -16,9 +16,11 @@ explicit, immutable :class:`ControllerState`.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -286,10 +288,10 @@ class ControllerInputs:
     reference_velocity: NDArray[np.float64]
     gnss_ok: bool = True
 
-    def check(self) -> None:
-        """Raise :class:`InputError` naming every non-finite input."""
-        problems = [
-            Problem(f"{prefix}.{axis}", float(value), "must be finite")
+    def named(self) -> list[tuple[str, float]]:
+        """Every input as (name, value): ``pose_meas.x``, …, ``reference.r``."""
+        return [
+            (f"{prefix}.{axis}", float(value))
             for prefix, axes, values in (
                 ("pose_meas", ("x", "y", "psi"), self.pose_meas),
                 ("velocity_meas", ("u", "v", "r"), self.velocity_meas),
@@ -298,10 +300,21 @@ class ControllerInputs:
                 ("reference", ("u", "v", "r"), self.reference_velocity),
             )
             for axis, value in zip(axes, values, strict=True)
+        ]
+
+    def check(self) -> None:
+        """Raise :class:`InputError` naming every non-finite input."""
+        problems = [
+            Problem(name, value, "must be finite")
+            for name, value in self.named()
             if not math.isfinite(value)
         ]
         if problems:
             raise InputError(problems)
+
+    def largest(self) -> tuple[str, float]:
+        """The input of largest magnitude, (name, value)."""
+        return max(self.named(), key=lambda item: abs(item[1]))
 
 
 @dataclass(frozen=True)
@@ -312,6 +325,46 @@ class ControllerOutputs:
     error: NDArray[np.float64]
     lyapunov: float
     estimate: NDArray[np.float64]  # (x, y, ψ, u, v, r, b_x, b_y, b_n)
+
+    def finite(self) -> bool:
+        """Every output is finite."""
+        return bool(
+            math.isfinite(self.lyapunov)
+            and np.all(np.isfinite(self.tau_cmd))
+            and np.all(np.isfinite(self.error))
+            and np.all(np.isfinite(self.estimate))
+        )
+
+
+StateT = TypeVar("StateT")
+ModelT = TypeVar("ModelT")
+Step = Callable[[ModelT, StateT, ControllerInputs, float], tuple[StateT, ControllerOutputs]]
+
+
+def guarded(step: Step[ModelT, StateT]) -> Step[ModelT, StateT]:
+    """A controller step that refuses bad inputs before and after the law, never mid-way.
+
+    Non-finite inputs are refused first; inputs so large that the law overflows (|error| ≳ 1e150
+    squared in the Lyapunov function) are refused after it, naming the largest input, instead
+    of publishing inf. Either way :class:`InputError` is raised and no state is returned.
+    """
+
+    @functools.wraps(step)
+    def run(
+        model: ModelT, state: StateT, inputs: ControllerInputs, dt: float
+    ) -> tuple[StateT, ControllerOutputs]:
+        inputs.check()
+        with np.errstate(over="ignore", invalid="ignore"):
+            new_state, outputs = step(model, state, inputs, dt)
+        if not outputs.finite():
+            name, value = inputs.largest()
+            raise InputError(
+                [Problem(name, value, "too large: the control law overflows (outputs not finite)")],
+                kind="input out of range",
+            )
+        return new_state, outputs
+
+    return run
 
 
 @dataclass(frozen=True)
@@ -372,6 +425,7 @@ def _estimate(
     return replace(state, observer=obs, last_fix=fix), obs.x.copy()
 
 
+@guarded
 def control_step(
     model: ControllerModel, state: ControllerState, inputs: ControllerInputs, dt: float
 ) -> tuple[ControllerState, ControllerOutputs]:
@@ -380,9 +434,9 @@ def control_step(
     Raises
     ------
     InputError
-        If an input is not finite; nothing is returned and ``state`` is untouched.
+        If an input is not finite, or so large that the law overflows; nothing is returned
+        and ``state`` is untouched.
     """
-    inputs.check()
     p = model.params
     state, est = _estimate(model, state, inputs, dt)
     bias_b = None

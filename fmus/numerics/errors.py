@@ -32,11 +32,12 @@ class ParameterError(ValueError):
 
 
 class InputError(ValueError):
-    """A non-finite input at a step; the state it was given is left as it was."""
+    """A bad input at a step (non-finite, or so large that the numerics overflow); the state it
+    was given is left as it was."""
 
-    def __init__(self, problems: list[Problem]) -> None:
-        self.problems = list(problems)
-        super().__init__("non-finite input: " + "; ".join(str(p) for p in self.problems))
+    def __init__(self, problems: list[Problem], kind: str = "non-finite input") -> None:
+        self.problems, self.kind = list(problems), kind
+        super().__init__(f"{kind}: " + "; ".join(str(p) for p in self.problems))
 
-    def __reduce__(self) -> tuple[type, tuple[list[Problem]]]:
-        return type(self), (self.problems,)
+    def __reduce__(self) -> tuple[type, tuple[list[Problem], str]]:
+        return type(self), (self.problems, self.kind)

@@ -297,6 +297,7 @@ def _clamp(model: PidModel, w: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+@bs.guarded
 def control_step(
     model: PidModel, state: PidState, inputs: bs.ControllerInputs, dt: float
 ) -> tuple[PidState, bs.ControllerOutputs]:
@@ -310,9 +311,9 @@ def control_step(
     Raises
     ------
     InputError
-        If an input is not finite; nothing is returned and ``state`` is untouched.
+        If an input is not finite, or so large that the law overflows; nothing is returned
+        and ``state`` is untouched.
     """
-    inputs.check()
     p = model.params
     # The estimate is the backstepping controller's own (one implementation of the fix logic).
     estimator, est = bs._estimate(model.estimated, state.estimator, inputs, dt)
