@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import subprocess
 import sys
 import sysconfig
@@ -257,7 +258,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:
         logging.getLogger("orchestrator.fmu").setLevel(logging.CRITICAL + 1)  # in the error
-        logging.getLogger("distributed").setLevel(logging.WARNING)
+        # Dask configures its loggers on import, in this process and in its workers: from here.
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
     try:
         return int(args.func(args))
     except ScenarioError as err:
@@ -266,8 +268,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunError as err:
         print(f"run failed: {err}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+    except KeyboardInterrupt as err:
+        print(str(err) or "interrupted", file=sys.stderr)
         return 130
 
 

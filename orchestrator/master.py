@@ -12,14 +12,17 @@ transfer is one grouped get/set call per FMU and type.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import math
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +33,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .system import System
 
-__all__ = ["ALGORITHMS", "Event", "Execution", "SimulationError", "Slave"]
+__all__ = ["ALGORITHMS", "Event", "Execution", "Interrupted", "SimulationError", "Slave"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -71,6 +74,40 @@ class SimulationError(RuntimeError):
             + (f": {self.reason}" if self.reason else "")
             + (f"\n  its log:{lines}" if lines else "")
         )
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal at a macro-step boundary."""
+
+    def __init__(self, signum: int, time: float) -> None:
+        self.signal, self.time = signal.Signals(signum).name, time
+        super().__init__(f"{self.signal} at t = {time:g} s")
+
+
+@contextlib.contextmanager
+def _deferred_signals() -> Iterator[list[int]]:
+    """Record SIGINT/SIGTERM in the yielded list instead of raising; restore on exit.
+
+    Outside the main thread (where Python cannot install handlers) nothing is deferred.
+    """
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def defer(signum: int, frame: Any) -> None:
+        if received:  # the second one: stop now
+            raise KeyboardInterrupt
+        received.append(signum)
+
+    for s in previous:
+        signal.signal(s, defer)
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _is_wrapper_noise(line: str) -> bool:
@@ -387,19 +424,30 @@ class Execution:
     def run(self, duration: float, progress: Callable[[int, int], None] | None = None) -> None:
         """Initialize, step ``duration`` seconds, and always terminate and free the FMUs.
 
+        SIGINT (Ctrl-C) and SIGTERM stop the run at the next macro-step boundary, never inside
+        an FMU's step (pythonfmu runs the FMUs' Python in this interpreter: an exception raised
+        there would make the FMU fatal): the observers have seen every step done, the FMUs are
+        terminated and freed, and :class:`Interrupted` is raised. A second signal before that
+        boundary interrupts at once.
+
         Raises
         ------
         SimulationError
             If an FMU call fails (its instance, time, function, status and log); the observers
             have seen every step up to the failure.
+        Interrupted
+            (a KeyboardInterrupt) on SIGINT or SIGTERM.
         """
         n = round(duration / self.step)
         try:
-            self.initialize()
-            for _ in range(n):
-                self.step_once()
-                if progress is not None:
-                    progress(self.k, n)
+            with _deferred_signals() as received:
+                self.initialize()
+                for _ in range(n):
+                    if received:
+                        raise Interrupted(received[0], self.time(self.k))
+                    self.step_once()
+                    if progress is not None:
+                        progress(self.k, n)
         finally:
             for slave in self.slaves.values():
                 slave.free()

@@ -25,13 +25,13 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from .master import Execution, SimulationError
+from .master import Execution, Interrupted, SimulationError
 from .metrics import Metrics, compute_metrics
 from .recording import Recorder
 from .report import write_report
 from .scenario import Scenario, load_scenario
 
-__all__ = ["RunError", "RunResult", "run_scenario", "start_values"]
+__all__ = ["RunError", "RunInterrupted", "RunResult", "run_scenario", "start_values"]
 
 log = logging.getLogger(__name__)
 _THRUST_MAX_DEFAULT = 20_000.0
@@ -43,6 +43,17 @@ class RunError(RuntimeError):
     def __init__(self, run_dir: Path, cause: SimulationError) -> None:
         self.run_dir, self.cause = run_dir, cause
         super().__init__(f"{cause}\n  (signals up to the failure and run.json in {run_dir})")
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was stopped by SIGINT or SIGTERM; the run folder keeps what was recorded."""
+
+    def __init__(self, run_dir: Path, signal: str, time: float) -> None:
+        self.run_dir, self.signal, self.time = run_dir, signal, time
+        super().__init__(
+            f"interrupted by {signal} at t = {time:g} s "
+            f"(signals up to then and run.json in {run_dir})"
+        )
 
 
 @dataclass(frozen=True)
@@ -185,9 +196,11 @@ def run_scenario(
             status="failed", error=str(err), failed_at=err.time, failed_instance=err.instance
         )
         raise RunError(run_dir, err) from None
-    except KeyboardInterrupt:
-        record.update(status="interrupted", interrupted_at=execution.time(execution.k))
-        raise
+    except KeyboardInterrupt as err:
+        signal = err.signal if isinstance(err, Interrupted) else "SIGINT"
+        at = execution.time(execution.k)
+        record.update(status="interrupted", interrupted_at=at, signal=signal)
+        raise RunInterrupted(run_dir, signal, at) from None
     finally:
         if bar is not None:
             bar.close()

@@ -139,6 +139,8 @@ def _unknown(data: dict[str, Any], allowed: set[str], path: str) -> list[tuple[s
 def _check_value(
     system: System, inst: str, var: str, value: Any, key: str, settable: tuple[str, ...]
 ) -> list[tuple[str, str]]:
+    if not (isinstance(inst, str) and isinstance(var, str)):
+        return [(key, f"an instance and a variable name are strings, not {inst!r}, {var!r}")]
     try:
         sim = system.simulator(inst)
     except KeyError:
@@ -199,8 +201,45 @@ def load_scenario(
     return _validate(data, name, path)
 
 
+_SHAPES: dict[str, tuple[type, str]] = {
+    "title": (str, "a string"),
+    "description": (str, "a string"),
+    "system": (str, 'a string (a path, or "default")'),
+    "order": (list, "an array of instance names"),
+    "target": (dict, "a table [target]"),
+    "parameters": (dict, "a table [parameters.<instance>]"),
+    "steps": (dict, "a table [steps]"),
+    "record": (dict, "a table [record]"),
+    "events": (list, "an array of tables [[events]]"),
+    "windows": (list, "an array of tables [[windows]]"),
+}
+
+
+def _shapes(data: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+    """``data`` without the keys of the wrong kind (a table given as a number, …), and those
+    problems: the checks that follow then see only values of the right kind."""
+    problems = []
+    for key, (kind, what) in _SHAPES.items():
+        if key in data and not isinstance(data[key], kind):
+            problems.append((key, f"must be {what}, not {data[key]!r}"))
+    for key in ("events", "windows"):
+        if isinstance(data.get(key), list):
+            problems += [
+                (f"{key}[{i}]", f"must be a table, not {entry!r}")
+                for i, entry in enumerate(data[key])
+                if not isinstance(entry, dict)
+            ]
+    bad = {key for key, _ in problems}
+    kept = {k: v for k, v in data.items() if k not in bad}
+    for key in ("events", "windows"):
+        if key in kept:
+            kept[key] = [e for e in kept[key] if isinstance(e, dict)]
+    return kept, problems
+
+
 def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
-    problems = _unknown(data, _TOP, "")
+    data, problems = _shapes(data)
+    problems += _unknown(data, _TOP, "")
     system_key = data.get("system", "default")
     system_path = DEFAULT_SYSTEM if system_key == "default" else (path.parent / system_key)
     try:
@@ -235,7 +274,11 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
     if algorithm not in ALGORITHMS:
         problems.append(("algorithm", f"must be one of {', '.join(ALGORITHMS)}, not {algorithm!r}"))
     order = data.get("order", instances)
-    if not (isinstance(order, list) and sorted(order) == sorted(instances)):
+    if not (
+        isinstance(order, list)
+        and all(isinstance(o, str) for o in order)
+        and sorted(order) == sorted(instances)
+    ):
         problems.append(("order", f"must list each instance once: {instances}"))
         order = instances
     seed = data.get("seed")
@@ -312,6 +355,11 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
         every = round(interval / step)
     chosen: dict[str, list[str]] = {}
     patterns = record.get("variables", {inst: ["*"] for inst in instances})
+    if not isinstance(patterns, dict):
+        problems.append(
+            ("record.variables", f"must be a table of instance = [patterns], not {patterns!r}")
+        )
+        patterns = {}
     for inst, pats in patterns.items():
         if inst not in instances:
             problems.append((f"record.variables.{inst}", "unknown instance"))

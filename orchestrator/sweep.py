@@ -29,6 +29,7 @@ import logging
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -49,11 +50,23 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["Case", "Sweep", "builtin_sweeps", "load_sweep", "run_case", "run_sweep"]
+__all__ = [
+    "Case",
+    "Sweep",
+    "SweepInterrupted",
+    "builtin_sweeps",
+    "load_sweep",
+    "run_case",
+    "run_sweep",
+]
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "sweeps"
 _TOP = {"title", "seeds", "variants", "grid", "duration"}
 _VARIANT = {"name", "scenario", "set"}
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM in a case) during a sweep; every finished case is in cases.csv."""
 
 
 @dataclass(frozen=True)
@@ -207,7 +220,9 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
             record = json.loads(run.read_text()) if run.is_file() else {}
         except subprocess.TimeoutExpired:
             proc, record = None, {"status": "failed", "error": f"timed out after {timeout} s"}
-        if proc is not None and proc.returncode == 0 and record.get("status") == "completed":
+        if record.get("status") == "interrupted":  # Ctrl-C reached the case: not a result
+            row.update(status="interrupted", error=record.get("signal", "SIGINT"))
+        elif proc is not None and proc.returncode == 0 and record.get("status") == "completed":
             metrics = record["metrics"]
             row.update(status="ok", error="")
             row.update({k: v for k, v in metrics.items() if not isinstance(v, (dict, list))})
@@ -227,8 +242,11 @@ def _done(path: Path) -> set[str]:
 
 
 def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
+    """Append one row in one write call: an interrupt never leaves half a line."""
     new = not path.is_file()
-    pd.DataFrame([row]).reindex(columns=columns).to_csv(path, mode="a", header=new, index=False)
+    text = pd.DataFrame([row]).reindex(columns=columns).to_csv(header=new, index=False)
+    with path.open("a", encoding="utf-8") as f:
+        f.write(text)
 
 
 def _columns(sweep: Sweep) -> list[str]:
@@ -287,6 +305,8 @@ def run_sweep(
 
     def record(row: dict[str, Any]) -> None:
         nonlocal failed
+        if row["status"] == "interrupted":
+            return  # not written: a rerun runs the case again
         _append(table, row, columns)
         failed += row["status"] != "ok"
         bar.set_postfix(failed=failed, refresh=False)
@@ -298,6 +318,12 @@ def run_sweep(
                 record(run_case(case))
         elif todo:
             _run_on_dask(todo, record, scheduler, workers)
+    except KeyboardInterrupt:
+        done = len(_done(table))
+        raise SweepInterrupted(
+            f"interrupted: {done} of {len(sweep.cases)} cases are in {table}; "
+            "the same command resumes the sweep"
+        ) from None
     finally:
         bar.close()
     rows = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
@@ -318,13 +344,20 @@ def _run_on_dask(
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=logging.WARNING,
-        )
+        # The worker processes ignore SIGINT (inherited): Ctrl-C in a terminal reaches the whole
+        # process group, and the cluster is shut down from here, not by tracebacks in each
+        # worker. The cases they start still stop at a step boundary (master.Execution.run).
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.WARNING,
+            )
+        finally:
+            signal.signal(signal.SIGINT, previous)
     client = Client(scheduler or cluster)
     try:
         futures = [client.submit(run_case, c, pure=False, key=f"case-{c.case_id}") for c in todo]
