@@ -89,6 +89,7 @@ __all__ = [
     "Metrics",
     "MissingColumnsError",
     "WindowMetrics",
+    "columns_read",
     "command_column",
     "compute_metrics",
     "count_crossings",
@@ -113,6 +114,18 @@ HEADING_TOLERANCE_DEG = 10.0
 AT_LIMIT_RTOL = 0.05  # ε of "time at limit" (module docstring: why 5 %)
 COMMAND_AT_LIMIT_RTOL = 1e-6  # a clipped command equals the limit up to round-off
 MAX_CROSSINGS = 2
+
+
+def columns_read() -> tuple[str, ...]:
+    """Every column :func:`compute_metrics` may read (a run loads only these to compute them)."""
+    return (
+        TIME_COLUMN,
+        *POSE_COLUMNS,
+        *ENERGY_COLUMNS.values(),
+        *(thrust_column(j) for j in JETS),
+        *(command_column(j) for j in JETS),
+        TUL_LIMIT_COLUMN,
+    )
 
 REASON_NO_ENTRY = "no permanent entry"
 REASON_OSCILLATION = "oscillation about the boundary"

@@ -48,6 +48,7 @@ from .metrics import (
 
 __all__ = [
     "DPI",
+    "columns_read",
     "plot_all",
     "plot_environment",
     "plot_heading",
@@ -377,6 +378,26 @@ def plot_environment(
     ax_n.set_xlim(t[0], t[-1])
     _title(fig, "Environmental load on G in {B} (wind + wave drift)", title, run_label)
     return _save(fig, path, dpi)
+
+
+def columns_read() -> tuple[str, ...]:
+    """Every column :func:`plot_all` may read."""
+    jets = [f"plant.{name}.{j}" for name in ("jet_thrust", "jet_ok") for j in JETS]
+    return (
+        TIME_COLUMN,
+        "plant.pose.x",
+        "plant.pose.y",
+        "plant.pose.psi",
+        "plant.pose_meas.x",
+        "plant.pose_meas.y",
+        "plant.gnss_ok",
+        *jets,
+        *(f"allocator.jet_thrust_cmd.{j}" for j in JETS),
+        TUL_LIMIT_COLUMN,
+        "plant.tau_env.Fx",
+        "plant.tau_env.Fy",
+        "plant.tau_env.Nz",
+    )
 
 
 def plot_all(

@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from .master import Execution, Interrupted, SimulationError
 from .metrics import Metrics, compute_metrics
+from .metrics import columns_read as metrics_columns
 from .recording import Recorder
 from .report import write_report
 from .scenario import Scenario, load_scenario
@@ -58,7 +59,8 @@ class RunInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a run returns: its folder, the recorded signals and the metrics."""
+    """What a run returns: its folder, the recorded columns that the metrics and plots read
+    (every recorded column is in ``run_dir/signals.csv``), the metrics and the wall time."""
 
     run_dir: Path
     signals: pd.DataFrame
@@ -210,7 +212,13 @@ def run_scenario(
         if record["status"] != "running":
             _write_json(run_dir / "run.json", record)
     wall_time = record["wall_time"]
-    signals = pd.read_csv(run_dir / "signals.csv")
+    # Only the columns the metrics (and plots) read: a 6 h run at 20 Hz keeps the rest on disk.
+    needed = set(metrics_columns())
+    if plots:
+        from .plots import columns_read as plot_columns  # noqa: PLC0415 - matplotlib
+
+        needed |= set(plot_columns())
+    signals = pd.read_csv(run_dir / "signals.csv", usecols=lambda c: c in needed)
     thrust_max = _start(scenario, "plant", "thrust_max", _THRUST_MAX_DEFAULT)
     metrics = compute_metrics(
         signals,
