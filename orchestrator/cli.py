@@ -143,6 +143,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.quiet,
         serial=args.serial,
+        retry_failed=args.retry_failed,
     )
     failed = int((rows["status"] != "ok").sum()) if len(rows) else 0
     if not args.quiet:
@@ -241,6 +242,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     p.add_argument("--out", type=Path, help="folder of cases.csv (default runs/sweep-<name>)")
     p.add_argument("--serial", action="store_true", help="no Dask: one case after another")
+    p.add_argument(
+        "--retry-failed", action="store_true", help="run the cases recorded as failed again"
+    )
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser(
         "compare", parents=[common], help="run the four paper cases and print Table I"

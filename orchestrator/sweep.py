@@ -236,9 +236,20 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
 
 
 def _done(path: Path) -> set[str]:
+    """The cases with a row in ``path``."""
     if not path.is_file():
         return set()
-    return set(pd.read_csv(path, usecols=["case_id"])["case_id"].astype(str))
+    return set(pd.read_csv(path, usecols=["case_id"], dtype=str)["case_id"])
+
+
+def _drop_failed(path: Path) -> None:
+    """Rewrite ``path`` without its failed rows (they are run again)."""
+    rows = pd.read_csv(path, dtype=str, keep_default_na=False)
+    kept = rows[rows["status"] == "ok"]
+    if len(kept) < len(rows):
+        tmp = path.with_suffix(".tmp")
+        kept.to_csv(tmp, index=False)
+        tmp.replace(path)
 
 
 def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
@@ -286,6 +297,7 @@ def run_sweep(
     workers: int | None = None,
     progress: bool = False,
     serial: bool = False,
+    retry_failed: bool = False,
 ) -> pd.DataFrame:
     """Run every case not yet in ``out/cases.csv``; return all rows (old and new).
 
@@ -293,11 +305,14 @@ def run_sweep(
     run is compared with); otherwise on Dask: the cluster at ``scheduler``, or a
     ``LocalCluster`` of ``workers`` single-threaded processes (default: one per core).
     ``progress`` shows a bar over the cases to run (tqdm, on standard error: cases per second,
-    time left, failures so far).
+    time left, failures so far). ``retry_failed`` runs the failed cases of ``cases.csv`` again
+    (their old rows are dropped first), for failures that were the machine's, not the case's.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = out / "cases.csv"
+    if retry_failed and table.is_file():
+        _drop_failed(table)
     todo = [c for c in sweep.cases if c.case_id not in _done(table)]
     columns = _columns(sweep)
     bar = tqdm(total=len(todo), unit="case", desc=sweep.name, disable=not progress or None)

@@ -81,6 +81,14 @@ def test_cluster_rows_equal_serial_rows_and_failures_are_recorded(
     assert again.returncode == 0
     c = pd.read_csv(tmp_path / "parallel" / "cases.csv")
     assert len(c) == 8
+    # --retry-failed runs the four failed cases again, replacing their rows
+    retry = _sweep(path, tmp_path / "parallel", fmu_dir, "--serial", "--retry-failed")
+    assert retry.returncode == 0, retry.stderr[-3000:]
+    d = pd.read_csv(tmp_path / "parallel" / "cases.csv")
+    assert d["case_id"].is_unique
+    assert len(d) == 8
+    assert (d["status"] == "failed").sum() == 4
+    assert (d.iloc[4:]["variant"] == "broken").all()  # rerun, so appended last
 
 
 def test_table_two_takes_the_contiguous_successes_from_nominal() -> None:
