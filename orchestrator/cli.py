@@ -159,6 +159,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench.py"
+
+
+def _bench(argv: Sequence[str]) -> int:
+    """``vereniki-cosim bench ARGS`` is ``python benchmarks/bench.py ARGS`` (its own --help)."""
+    if not BENCH.is_file():
+        print(f"error: {BENCH} is missing: the bench runs from a clone", file=sys.stderr)
+        return 2
+    return subprocess.run([sys.executable, str(BENCH), *argv], check=False).returncode
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     rows = []
     for case, plain, tul in PAPER_CASES:
@@ -246,6 +257,9 @@ def _parser() -> argparse.ArgumentParser:
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
     )
     p.set_defaults(func=_cmd_sweep)
+    sub.add_parser(
+        "bench", help="time every engine on the same FMUs (benchmarks/bench.py; see its --help)"
+    )
     p = sub.add_parser(
         "compare", parents=[common], help="run the four paper cases and print Table I"
     )
@@ -256,6 +270,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:
+        return _bench(argv[1:])
     args = _parser().parse_args(argv)
     args.quiet, args.verbose = getattr(args, "quiet", False), getattr(args, "verbose", False)
     level = logging.INFO if args.verbose else logging.ERROR if args.quiet else logging.WARNING

@@ -1,0 +1,331 @@
+#!/usr/bin/env python3
+"""Wall time per simulated second of every engine on the same FMUs (python benchmarks/bench.py).
+
+Also ``vereniki-cosim bench``. For each scenario (default ``paper-b``, 107 s, and
+``station-keeping``, 600 s, both at 20 Hz) it exports the scenario once (the FMUs with an
+``OspSystemStructure.xml`` and an ``.ssp``, as ``vereniki-cosim export`` does) and times, each
+in a fresh interpreter (pythonfmu serves every FMU of a process from one interpreter, so
+engines must not share one), ``--repeat`` runs of:
+
+- ``fmpy GS`` / ``fmpy GS, all recorded`` / ``fmpy Jacobi``: the suite's master
+  (``orchestrator.master.Execution``) in Gauss–Seidel, the same recording every output of
+  every FMU at every step to CSV, and in Jacobi;
+- ``libcosim``: OSP's libcosim through libcosimpy, from the exported OspSystemStructure.xml;
+- ``ecos``: ecos through ecospy, from the exported .ssp (its first ParameterSet applied);
+- ``floor``: ``fmus.numerics.closed_loop.simulate``, the same models as a plain Python loop with
+  no FMI at all.
+
+Each run's time covers instantiation, initialisation and every macro step (not the
+interpreter start, the imports, reading the scenario, nor the export). Printed per engine: the
+median wall time, macro steps per second, the real-time factor, the throughput relative to the
+fmpy master, the wall time relative to the floor, the peak resident memory of the engine's
+process, and the final x, a check that every engine ran the same system (the Gauss–Seidel
+engines agree with the floor, the Jacobi ones with each other). Then how the fmpy master's wall
+time grows with the duration (``--growth``).
+
+Needs the FMUs built (``python build_fmus.py``), and libcosimpy and ecospy (the test extras;
+ecos needs Debian's libtbb12) for their rows — a missing engine is reported, not fatal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ENGINES = ("fmpy GS", "fmpy GS, all recorded", "fmpy Jacobi", "libcosim", "ecos", "floor")
+NS_PER_S = 1_000_000_000
+
+
+# ------------------------------------------------------------------ one engine, in its process
+
+
+def _fmpy(scenario_name: str, duration: float, algorithm: str, record: bool) -> tuple[float, float]:
+    from orchestrator.master import Execution  # noqa: PLC0415
+    from orchestrator.recording import Recorder  # noqa: PLC0415
+    from orchestrator.run import start_values  # noqa: PLC0415
+    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+
+    scenario = load_scenario(scenario_name, overrides={"duration": duration})
+    execution = Execution(
+        scenario.system,
+        scenario.step,
+        algorithm,
+        scenario.order,
+        start_values(scenario),
+        scenario.steps,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        if record:
+            every = {
+                s.name: [v.name for v in s.model.modelVariables if v.causality == "output"]
+                for s in scenario.system.simulators
+            }
+            recorder = Recorder(Path(tmp) / "signals.csv", every)
+            execution.add_observer(recorder)
+        last = round(duration / scenario.step)
+        read_x: list[float] = []
+
+        def final_x(ex: Execution, k: int, t: float) -> None:
+            if k == last:
+                read_x.append(float(ex.reader("plant", ["pose.x"])()[0]))
+
+        execution.add_observer(final_x)
+        start = time.perf_counter()
+        execution.run(duration)
+        if record:
+            recorder.flush()
+        wall = time.perf_counter() - start
+    return read_x[-1], wall
+
+
+def _libcosim(export: Path, duration: float) -> tuple[float, float]:
+    from libcosimpy.CosimExecution import CosimExecution  # noqa: PLC0415
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: PLC0415
+    from libcosimpy.CosimObserver import CosimObserver  # noqa: PLC0415
+
+    log_output_level(CosimLogLevel.ERROR)
+    start = time.perf_counter()
+    execution = CosimExecution.from_osp_config_file(str(export / "OspSystemStructure.xml"))
+    last = CosimObserver.create_last_value()
+    execution.add_observer(last)
+    if not execution.simulate_until(round(duration * NS_PER_S)):
+        raise RuntimeError("libcosim: simulate_until failed")
+    wall = time.perf_counter() - start
+    index = {i.name.decode(): i.index for i in execution.slave_infos()}["plant"]
+    ref = {v.name.decode(): v.reference for v in execution.slave_variables(index)}["pose.x"]
+    return float(last.last_real_values(index, [ref])[0]), wall
+
+
+def _ecos(export: Path, duration: float, step: float) -> tuple[float, float]:
+    import os  # noqa: PLC0415
+    import re  # noqa: PLC0415
+    import zipfile  # noqa: PLC0415
+
+    os.environ["TMPDIR"] = tempfile.mkdtemp(prefix="ecos_bench-")  # ecos leaves files there
+    from ecospy import EcosLib, EcosSimulation  # noqa: PLC0415
+
+    EcosLib.set_log_level("err")
+    ssp = export / "vereniki.ssp"
+    with zipfile.ZipFile(ssp) as archive:
+        ssd = archive.read("SystemStructure.ssd").decode()
+    found = re.search(r'<ssv:ParameterSet[^>]*\bname="([^"]+)"', ssd)
+    start = time.perf_counter()
+    sim = EcosSimulation(step, ssp_path=str(ssp.resolve()))
+    try:
+        if not sim.init(parameter_set=found.group(1) if found else None):
+            raise RuntimeError(f"ecos: init failed: {EcosLib.get_last_error()}")
+        sim.step(round(duration / step))
+        wall = time.perf_counter() - start
+        x = float(sim.get_real("plant::pose.x"))
+        sim.terminate()
+    finally:
+        sim.free()
+    return x, wall
+
+
+def _floor(scenario_name: str, duration: float) -> tuple[float, float]:
+    from fmus.numerics import allocation, backstepping, plant  # noqa: PLC0415
+    from fmus.numerics.closed_loop import simulate  # noqa: PLC0415
+    from fmus.numerics.parameters import from_flat, specs  # noqa: PLC0415
+    from orchestrator.run import start_values  # noqa: PLC0415
+    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+
+    scenario = load_scenario(scenario_name, overrides={"duration": duration})
+    values = start_values(scenario)
+
+    def params(cls: Any, instance: str) -> Any:
+        names = {s.name for s in specs(cls)}
+        return from_flat(cls, {k: v for k, v in values.get(instance, {}).items() if k in names})
+
+    start = time.perf_counter()
+    result = simulate(
+        params(plant.PlantParams, "plant"),
+        params(backstepping.ControllerParams, "controller"),
+        params(allocation.AllocatorParams, "allocator"),
+        duration,
+        scenario.step,
+        scenario.target,
+    )
+    return float(result.pose[-1, 0]), time.perf_counter() - start
+
+
+def _engine(args: argparse.Namespace) -> None:
+    """Time one engine once, in this process, and print a JSON line."""
+    if args.engine.startswith("fmpy"):
+        algorithm = "jacobi" if "Jacobi" in args.engine else "gauss-seidel"
+        x, wall = _fmpy(args.scenario, args.duration, algorithm, "recorded" in args.engine)
+    elif args.engine == "libcosim":
+        x, wall = _libcosim(args.export, args.duration)
+    elif args.engine == "ecos":
+        x, wall = _ecos(args.export, args.duration, args.step)
+    else:
+        x, wall = _floor(args.scenario, args.duration)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB → MiB
+    print(json.dumps({"wall": wall, "x": x, "peak_mib": peak}))
+
+
+# ------------------------------------------------------------------ the driver
+
+
+def _time(engine: str, scenario: str, duration: float, export: Path, step: float) -> dict[str, Any]:
+    command = [sys.executable, __file__, "--engine", engine, "--scenario", scenario]
+    command += ["--duration", repr(duration), "--export", str(export), "--step", repr(step)]
+    proc = subprocess.run(command, capture_output=True, text=True, check=False)
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        reason = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
+        return {"error": reason[:200]}
+    result: dict[str, Any] = json.loads(lines[-1])
+    return result
+
+
+def _export(scenario: str, duration: float, dest: Path) -> float:
+    from orchestrator.export import export_scenario  # noqa: PLC0415
+    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+
+    loaded = load_scenario(scenario, overrides={"duration": duration})
+    export_scenario(loaded, dest)
+    return loaded.step
+
+
+def _machine() -> str:
+    import os  # noqa: PLC0415
+    import platform  # noqa: PLC0415
+
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)) + " |"
+    rule = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    body = [
+        "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) + " |" for r in rows
+    ]
+    return "\n".join([line, rule, *body])
+
+
+def _scenario_rows(scenario: str, duration: float, repeat: int, tmp: Path) -> str:
+    export = tmp / scenario
+    step = _export(scenario, duration, export)
+    steps = round(duration / step)
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for _ in range(repeat):  # interleaved: a slow spell of the machine hits every engine
+        for engine in ENGINES:
+            runs.setdefault(engine, []).append(_time(engine, scenario, duration, export, step))
+    median = {
+        e: statistics.median(r["wall"] for r in rs)
+        for e, rs in runs.items()
+        if all("wall" in r for r in rs)
+    }
+    rows = []
+    for engine, results in runs.items():
+        if engine not in median:
+            rows.append([engine, "not run: " + next(r["error"] for r in results if "error" in r)])
+            continue
+        wall = median[engine]
+        rows.append(
+            [
+                engine,
+                f"{wall:.3f}",
+                f"{steps / wall:,.0f}",
+                f"{duration / wall:,.1f}",
+                f"{median['fmpy GS'] / wall:.2f}" if "fmpy GS" in median else "-",
+                f"{wall / median['floor']:.2f}" if "floor" in median else "-",
+                f"{max(r['peak_mib'] for r in results):.0f}",
+                f"{results[0]['x']:.9f}",
+            ]
+        )
+    header = [
+        "engine",
+        "wall [s]",
+        "steps/s",
+        "real-time factor",
+        "throughput / fmpy GS",
+        "wall / floor",
+        "peak RSS [MiB]",
+        "final x [m]",
+    ]
+    width = max(len(r) for r in rows)
+    rows = [r + [""] * (width - len(r)) for r in rows]
+    title = f"{scenario}, {duration:g} s, {steps} macro steps of {step:g} s, median of {repeat}"
+    return f"{title}\n\n{_table(rows, header)}\n"
+
+
+def _growth(scenario: str, durations: list[float], tmp: Path) -> str:
+    rows = []
+    base: float | None = None
+    for duration in durations:
+        result = _time("fmpy GS", scenario, duration, tmp, 0.05)
+        if "wall" not in result:
+            rows.append([f"{duration:g}", "failed: " + result["error"], "", ""])
+            continue
+        per_second = result["wall"] / duration
+        base = base or per_second
+        rows.append(
+            [
+                f"{duration:g}",
+                f"{result['wall']:.2f}",
+                f"{1e3 * per_second:.2f}",
+                f"{per_second / base:.2f}",
+            ]
+        )
+    header = ["duration [s]", "wall [s]", "wall per simulated s [ms]", "relative"]
+    return f"fmpy GS, {scenario}: wall time against duration\n\n{_table(rows, header)}\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=["paper-b=107", "station-keeping=600"],
+        metavar="NAME=SECONDS",
+        help="scenarios and durations (default paper-b=107 station-keeping=600)",
+    )
+    parser.add_argument("--repeat", type=int, default=3, help="runs per engine (median)")
+    parser.add_argument(
+        "--growth",
+        nargs="*",
+        type=float,
+        default=[107.0, 600.0, 3600.0],
+        help="durations for the growth table, on paper-b (none: skip it)",
+    )
+    parser.add_argument("--engine", help=argparse.SUPPRESS)
+    parser.add_argument("--scenario", help=argparse.SUPPRESS)
+    parser.add_argument("--duration", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--export", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--step", type=float, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.engine:
+        _engine(args)
+        return 0
+    print(f"machine: {_machine()}\n")
+    with tempfile.TemporaryDirectory(prefix="vereniki_bench_") as tmp:
+        for spec in args.scenarios:
+            name, _, seconds = spec.partition("=")
+            print(_scenario_rows(name, float(seconds or 107), args.repeat, Path(tmp)))
+            sys.stdout.flush()
+        if args.growth:
+            print(_growth("paper-b", args.growth, Path(tmp)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""The engine benchmark runs every engine on the same system: a short smoke run, whose final
+positions check that the Gauss–Seidel engines agree with the floor and the Jacobi ones with
+each other (the timings themselves are the benchmark's output, not asserted)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import ROOT
+
+pytestmark = [pytest.mark.fmu, pytest.mark.slow]
+
+
+def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "paper-b=3",
+         "--repeat", "1", "--growth"],
+        cwd=ROOT,
+        env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = {
+        cells[0]: cells[1:]
+        for line in proc.stdout.splitlines()
+        if line.startswith("| ") and not line.startswith("| engine")
+        for cells in [[c.strip() for c in line.strip("|").split("|")]]
+    }
+    engines = ["fmpy GS", "fmpy GS, all recorded", "fmpy Jacobi", "libcosim", "ecos", "floor"]
+    assert list(rows) == engines, proc.stdout
+    final_x = {engine: float(cells[-1]) for engine, cells in rows.items()}
+    for engine in ("fmpy GS", "fmpy GS, all recorded"):
+        assert final_x[engine] == pytest.approx(final_x["floor"], abs=1e-9)
+    for engine in ("libcosim", "ecos"):
+        assert final_x[engine] == pytest.approx(final_x["fmpy Jacobi"], abs=1e-9)
+    assert final_x["fmpy Jacobi"] != pytest.approx(final_x["fmpy GS"], abs=1e-6)  # it is Jacobi
+    assert all(float(cells[0]) > 0 for cells in rows.values())  # a wall time in every row
