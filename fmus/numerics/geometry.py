@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import operator
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["column_positions", "control_matrix", "jet_forces", "tau_from_jets"]
+__all__ = ["column_positions", "control_matrix", "jet_forces", "jet_load", "tau_from_jets"]
 
 
 def column_positions(d_AG: float, d_DG: float, d_DC: float) -> NDArray[np.float64]:
@@ -43,3 +46,14 @@ def tau_from_jets(
 ) -> NDArray[np.float64]:
     """τ_c = B·f_c [N, N, N·m] (eq. 2a) for jet thrusts [N] and angles [rad], shapes (3,)."""
     return B @ jet_forces(thrust, angle)
+
+
+def jet_load(
+    B_rows: list[list[float]], thrust: list[float], angle: list[float]
+) -> tuple[float, float, float]:
+    """:func:`tau_from_jets` on Python floats (``B_rows`` = ``B.tolist()``)."""
+    f = []
+    for j, phi in zip(thrust, angle, strict=True):
+        f += [j * math.sin(phi), j * math.cos(phi)]
+    fx, fy, n = (sum(map(operator.mul, row, f)) for row in B_rows)  # in order, as B @ f
+    return fx, fy, n

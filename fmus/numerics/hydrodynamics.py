@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
     "coriolis",
     "coriolis_jacobian",
+    "drag_load",
     "mass_diagonal",
     "morison_drag",
     "morison_drag_jacobian",
@@ -52,13 +55,27 @@ def morison_drag(
     nu : (u, v, r) [m/s, m/s, rad/s]
     current_b : (u_c, v_c), the current velocity in {B} [m/s]
     """
-    u, v, r = nu
-    rel_x = u - r * positions[:, 1] - current_b[0]
-    rel_y = v + r * positions[:, 0] - current_b[1]
-    speed = np.hypot(rel_x, rel_y)
-    fx = -k_d * speed * rel_x
-    fy = -k_d * speed * rel_y
-    return np.array([fx.sum(), fy.sum(), float(positions[:, 0] @ fy - positions[:, 1] @ fx)])
+    u, v, r = (float(a) for a in nu)
+    return np.array(
+        drag_load(k_d, positions.tolist(), u, v, r, float(current_b[0]), float(current_b[1]))
+    )
+
+
+def drag_load(
+    k_d: float, positions: list[list[float]], u: float, v: float, r: float, u_c: float, v_c: float
+) -> tuple[float, float, float]:
+    """:func:`morison_drag` on Python floats (the plant's derivative calls it 4 times a step)."""
+    fx = fy = n = 0.0
+    for xi, yi in positions:
+        rel_x = u - r * yi - u_c
+        rel_y = v + r * xi - v_c
+        speed = math.hypot(rel_x, rel_y)
+        f_x = -k_d * speed * rel_x
+        f_y = -k_d * speed * rel_y
+        fx += f_x
+        fy += f_y
+        n += xi * f_y - yi * f_x
+    return fx, fy, n
 
 
 def morison_drag_jacobian(
@@ -72,18 +89,25 @@ def morison_drag_jacobian(
     For f_i = −k_d ‖v_i‖ v_i, ∂f_i/∂v_i = −k_d (‖v_i‖ I + v_i v_iᵀ/‖v_i‖) (zero at v_i = 0, where
     the drag is C¹), and ∂v_i/∂ν = [[1, 0, −y_i], [0, 1, x_i]].
     """
-    u, v, r = nu
-    jac = np.zeros((3, 3))
-    for xi, yi in positions:
-        rel = np.array([u - r * yi - current_b[0], v + r * xi - current_b[1]])
-        speed = float(np.hypot(rel[0], rel[1]))
+    u, v, r = (float(a) for a in nu)
+    u_c, v_c = float(current_b[0]), float(current_b[1])
+    rows = [[0.0] * 3 for _ in range(3)]
+    for xi, yi in positions.tolist():
+        rel_x, rel_y = u - r * yi - u_c, v + r * xi - v_c
+        speed = math.hypot(rel_x, rel_y)
         if speed == 0.0:
             continue
-        d_f = -k_d * (speed * np.eye(2) + np.outer(rel, rel) / speed)
-        g = np.array([[1.0, 0.0, -yi], [0.0, 1.0, xi]])
-        lever = np.array([[1.0, 0.0], [0.0, 1.0], [-yi, xi]])
-        jac += lever @ d_f @ g
-    return jac
+        # ∂f_i/∂v_i = [[a, b], [b, c]]; times ∂v_i/∂ν, then the lever [[1, 0], [0, 1], [−y_i, x_i]]
+        a = -k_d * (speed + rel_x * rel_x / speed)
+        b = -k_d * (rel_x * rel_y / speed)
+        c = -k_d * (speed + rel_y * rel_y / speed)
+        row0 = (a, b, -yi * a + xi * b)
+        row1 = (b, c, -yi * b + xi * c)
+        row2 = tuple(-yi * f0 + xi * f1 for f0, f1 in zip(row0, row1, strict=True))
+        for acc, row in zip(rows, (row0, row1, row2), strict=True):
+            for j in range(3):
+                acc[j] += row[j]
+    return np.array(rows)
 
 
 def coriolis_jacobian(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:

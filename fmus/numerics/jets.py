@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["angle_rate", "thrust_rate", "wrap_array"]
+__all__ = ["angle_rate", "angle_rate1", "thrust_rate", "thrust_rate1", "wrap_array"]
 
 
 def wrap_array(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -19,11 +21,26 @@ def thrust_rate(
     thrust: NDArray[np.float64], command: NDArray[np.float64], thrust_max: float, tau: float
 ) -> NDArray[np.float64]:
     """J̇ = (sat(J_cmd) − J)/τ_J, sat to [0, J_max] [N/s]."""
-    return (np.clip(command, 0.0, thrust_max) - thrust) / tau
+    return np.array(
+        [thrust_rate1(j, c, thrust_max, tau) for j, c in zip(thrust, command, strict=True)]
+    )
+
+
+def thrust_rate1(thrust: float, command: float, thrust_max: float, tau: float) -> float:
+    """:func:`thrust_rate` of one jet, on Python floats."""
+    return (min(max(command, 0.0), thrust_max) - thrust) / tau
 
 
 def angle_rate(
     angle: NDArray[np.float64], command: NDArray[np.float64], tau: float, rate_max: float
 ) -> NDArray[np.float64]:
     """φ̇ = clamp(wrap(φ_cmd − φ)/τ_φ, ±rate_max) [rad/s]: a jet turns the short way."""
-    return np.clip(wrap_array(command - angle) / tau, -rate_max, rate_max)
+    return np.array([angle_rate1(a, c, tau, rate_max) for a, c in zip(angle, command, strict=True)])
+
+
+def angle_rate1(angle: float, command: float, tau: float, rate_max: float) -> float:
+    """:func:`angle_rate` of one jet, on Python floats (``%`` is ``np.mod``: floor division)."""
+    wrapped = math.pi - (math.pi - (command - angle)) % (2.0 * math.pi)
+    if wrapped <= -math.pi:  # as wrap_array: −π is excluded
+        wrapped += 2.0 * math.pi
+    return min(max(wrapped / tau, -rate_max), rate_max)

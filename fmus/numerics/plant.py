@@ -24,9 +24,9 @@ from numpy.typing import NDArray
 
 from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
 from .errors import InputError, Problem
-from .geometry import column_positions, control_matrix, tau_from_jets
-from .hydrodynamics import coriolis, mass_diagonal, morison_drag
-from .jets import angle_rate, thrust_rate, wrap_array
+from .geometry import column_positions, control_matrix, jet_load, tau_from_jets
+from .hydrodynamics import drag_load, mass_diagonal
+from .jets import angle_rate1, thrust_rate1, wrap_array
 from .kinematics import wrap_angle
 from .parameters import JETS, ParamSet, group, param, per_jet
 from .sensors import draw_noise
@@ -253,6 +253,9 @@ class PlantModel:
     B: NDArray[np.float64]
     waves: WaveMotionModel
     fail_time: NDArray[np.float64]
+    position_rows: list[list[float]]  # positions.tolist(), for the derivative
+    B_rows: list[list[float]]  # B.tolist()
+    nozzle_factor: float  # √(2ρA_n) of the propulsion energy
 
     @classmethod
     def from_params(cls, params: PlantParams) -> PlantModel:
@@ -263,14 +266,18 @@ class PlantModel:
         waves = WaveMotionModel.from_amplitudes(
             w.peak_period, w.damping, (w.motion_amplitude, w.yaw_amplitude)
         )
+        B = control_matrix(params.d_AG, params.d_DG, params.d_DC)
         return cls(
             params=params,
             m11=m11,
             m33=m33,
             positions=positions,
-            B=control_matrix(params.d_AG, params.d_DG, params.d_DC),
+            B=B,
             waves=waves,
             fail_time=np.array(params.jet_fail_time),
+            position_rows=positions.tolist(),
+            B_rows=B.tolist(),
+            nozzle_factor=math.sqrt(2.0 * params.water_density * params.nozzle_area),
         )
 
     def jets_failed(self, t: float) -> NDArray[np.bool_]:
@@ -325,76 +332,84 @@ class PlantOutputs:
 # ---------------------------------------------------------------- dynamics
 
 
+def pose_uv(x: NDArray[np.float64]) -> tuple[float, float, float]:
+    """(ψ, u, v) of a state vector, as Python floats."""
+    psi, u, v = x[2:5].tolist()
+    return psi, u, v
+
+
 def _env_load(
     model: PlantModel,
-    state_env: tuple[float, float],
+    env: tuple[float, float],
     t: float,
-    x: NDArray[np.float64],
+    psi: float,
+    u: float,
+    v: float,
     gusts: GustField,
-) -> NDArray[np.float64]:
+) -> tuple[float, float, float]:
     """Wind + wave-drift load in {B} at time t [N, N, N·m] (q_dist)."""
-    p = model.params
-    psi, u, v = x[2], x[3], x[4]
-    speed = p.wind.speed + (gusts(t) if p.wind.gusts else 0.0)
-    load = wind_load(
-        speed,
-        p.wind.direction,
-        psi,
-        u,
-        v,
-        p.wind.air_density,
-        p.wind.C_w,
-        p.wind.area,
-        p.wind.C_N,
-        p.wind.moment_arm,
-    )
-    drift = state_env[1]
-    ang = p.waves.direction - psi
-    load[0] += drift * math.cos(ang)
-    load[1] += drift * math.sin(ang)
-    return load
+    w = model.params.wind
+    speed = w.speed + (gusts(t) if w.gusts else 0.0)
+    wx, wy, wn = wind_load(
+        speed, w.direction, psi, u, v, w.air_density, w.C_w, w.area, w.C_N, w.moment_arm
+    ).tolist()
+    drift, ang = env[1], model.params.waves.direction - psi
+    return wx + drift * math.cos(ang), wy + drift * math.sin(ang), wn
 
 
 def _derivative(
     model: PlantModel,
     t: float,
     x: NDArray[np.float64],
-    thrust_cmd: NDArray[np.float64],
-    angle_cmd: NDArray[np.float64],
+    thrust_cmd: list[float],
+    angle_cmd: list[float],
     env: tuple[float, float],
     gusts: GustField,
     wave_noise: NDArray[np.float64],
 ) -> NDArray[np.float64]:
+    """ẋ at time t under constant commands: kinematics, the loads on G (Morison drag relative to
+    the current, wind, wave drift, jets, Coriolis), the jets' responses and the energy rates.
+
+    On Python floats (the RK4 calls it four times a macro step): the same formulas as
+    :func:`morison_drag`, :func:`wind_load`, :func:`tau_from_jets` and the jet rates, through
+    their scalar forms.
+    """
     p = model.params
-    psi = x[2]
-    nu = x[_NU]
-    thrust, angle = x[_J], x[_PHI]
+    _, _, psi, u, v, r, *rest = x[:12].tolist()
+    thrust, angle = rest[0:3], rest[3:6]
     c, s = math.cos(psi), math.sin(psi)
-    dx = np.empty(_N_STATE)
-    dx[0] = c * nu[0] - s * nu[1]
-    dx[1] = s * nu[0] + c * nu[1]
-    dx[2] = nu[2]
     ang_c = p.current.direction - psi
-    current_b = np.array([env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)])
-    load = morison_drag(p.drag, model.positions, nu, current_b)
-    load += _env_load(model, env, t, x, gusts)
-    load += tau_from_jets(model.B, thrust, angle)
+    u_c, v_c = env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)
+    fx, fy, n = drag_load(p.drag, model.position_rows, u, v, r, u_c, v_c)
+    ex, ey, en = _env_load(model, env, t, psi, u, v, gusts)
+    jx, jy, jn = jet_load(model.B_rows, thrust, angle)
+    fx, fy, n = fx + ex + jx, fy + ey + jy, n + en + jn
     if p.coriolis:
-        load += coriolis(model.m11, nu)
-    dx[3] = load[0] / model.m11
-    dx[4] = load[1] / model.m11
-    dx[5] = load[2] / model.m33
-    dx[_J] = thrust_rate(thrust, thrust_cmd, p.thrust_max, p.tau_thrust)
-    dx[_PHI] = angle_rate(angle, angle_cmd, p.tau_angle, p.angle_rate_max)
-    jp = np.maximum(thrust, 0.0)
-    dx[12] = float(jp @ jp)
-    dx[13] = float(jp.sum())
-    dx[14] = float(np.sum(jp**1.5)) / math.sqrt(2.0 * p.water_density * p.nozzle_area)
+        m = model.m11
+        fx, fy = fx + m * v * r, fy - m * u * r
+    jp = [max(j, 0.0) for j in thrust]
+    dx = [
+        c * u - s * v,
+        s * u + c * v,
+        r,
+        fx / model.m11,
+        fy / model.m11,
+        n / model.m33,
+        *(
+            thrust_rate1(j, k, p.thrust_max, p.tau_thrust)
+            for j, k in zip(thrust, thrust_cmd, strict=True)
+        ),
+        *(
+            angle_rate1(a, k, p.tau_angle, p.angle_rate_max)
+            for a, k in zip(angle, angle_cmd, strict=True)
+        ),
+        jp[0] * jp[0] + jp[1] * jp[1] + jp[2] * jp[2],
+        jp[0] + jp[1] + jp[2],
+        (jp[0] ** 1.5 + jp[1] ** 1.5 + jp[2] ** 1.5) / model.nozzle_factor,
+    ]
     if p.waves.first_order:
-        dx[_XI] = model.waves.derivative(x[_XI], wave_noise)
-    else:
-        dx[_XI] = 0.0
-    return dx
+        return np.array([*dx, *model.waves.derivative(x[_XI], wave_noise)])
+    return np.array([*dx, 0.0, 0.0, 0.0, 0.0])
 
 
 def _rk4(
@@ -410,9 +425,9 @@ def _rk4(
     h = (t1 - t0) / n
     env = (state.current_speed, state.drift_force)
     failed = model.jets_failed(t0)
-    cmd = np.where(failed, 0.0, thrust_cmd)
+    cmd = np.where(failed, 0.0, thrust_cmd).tolist()
     x = state.x
-    args = (cmd, angle_cmd, env, state.gusts, state.wave_noise)
+    args = (cmd, angle_cmd.tolist(), env, state.gusts, state.wave_noise)
     for i in range(n):
         t = t0 + i * h
         k1 = _derivative(model, t, x, *args)
@@ -613,6 +628,6 @@ def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
         jet_angle=x[_PHI].copy(),
         jet_ok=~model.jets_failed(state.t),
         tau_c=tau_from_jets(model.B, x[_J], x[_PHI]),
-        tau_env=_env_load(model, env, state.t, x, state.gusts),
+        tau_env=np.array(_env_load(model, env, state.t, *pose_uv(x), state.gusts)),
         energy=x[_E].copy(),
     )
