@@ -284,7 +284,9 @@ class Execution:
         self.observers: list[Callable[[Execution, int, float], None]] = []
         self.events: list[Event] = []
         self.slaves: dict[str, Slave] = {}
-        self.values: dict[str, list[Any]] = {}  # latest connected outputs per slave
+        self.values: dict[str, list[Any]] = {}  # latest connected (and watched) values per slave
+        self._watched: dict[str, list[str]] = {}
+        self._index: dict[tuple[str, str], int] = {}  # (slave, variable) → place in values
         self.t0 = system.start_time
         self.k = 0
 
@@ -293,7 +295,14 @@ class Execution:
         return self.t0 + k * self.step
 
     def add_observer(self, observer: Callable[[Execution, int, float], None]) -> None:
-        """``observer(execution, k, t)`` is called after initialization and every macro step."""
+        """``observer(execution, k, t)`` is called after initialization and every macro step.
+
+        An observer with a ``prepare(execution)`` method gets it called here (a recorder
+        registers what it reads with :meth:`watch`).
+        """
+        prepare = getattr(observer, "prepare", None)
+        if prepare is not None:
+            prepare(self)
         self.observers.append(observer)
 
     def add_event(self, event: Event) -> None:
@@ -314,6 +323,26 @@ class Execution:
 
         def read() -> list[Any]:
             values = slave.get(refs, self.time(self.k))
+            return [values[i] for i in where]
+
+        return read
+
+    def watch(self, instance: str, names: Sequence[str]) -> Callable[[], list[Any]]:
+        """Like :meth:`reader`, but read with the connected outputs: call before
+        :meth:`initialize`. After each step of ``instance`` (and at initialization) the master
+        gets its connected outputs and every watched variable in one grouped call per FMI type;
+        the function returns the watched values from that, with no FMI call of its own.
+        """
+        if self.slaves:
+            raise RuntimeError("watch() must be called before initialize()")
+        self._watched.setdefault(instance, [])
+        self._watched[instance] += [n for n in names if n not in self._watched[instance]]
+        where: list[int] = []
+
+        def read() -> list[Any]:
+            if not where:  # resolved once, at the first call
+                where.extend(self._index[instance, n] for n in names)
+            values = self.values[instance]
             return [values[i] for i in where]
 
         return read
@@ -346,7 +375,9 @@ class Execution:
         outputs: dict[str, set[str]] = {}
         for c in self.system.connections:
             outputs.setdefault(c.source[0], set()).add(c.source[1])
-        index: dict[tuple[str, str], int] = {}
+        for name, watched in self._watched.items():
+            outputs.setdefault(name, set()).update(watched)
+        index = self._index
         self._out_refs: dict[str, dict[str, list[int]]] = {}
         for name, outs in outputs.items():
             slave = self.slaves[name]
@@ -379,6 +410,8 @@ class Execution:
             self._outputs(name)
         for name in self.order:
             self._feed(name)
+        for name in self._watched:  # watched inputs: as fed
+            self._outputs(name)
         self._notify()
 
     def _notify(self) -> None:
@@ -390,6 +423,8 @@ class Execution:
         while self.events and self.events[0].time <= t + 1e-9 * max(1.0, abs(t)):
             event = self.events.pop(0)
             self.slaves[event.instance].set({event.variable: event.value}, t)
+            if event.instance in self._watched:  # a watched input: seen before its next step
+                self._outputs(event.instance)
 
     def step_once(self) -> None:
         """One macro step from t_k to t_{k+1}."""

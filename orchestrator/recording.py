@@ -28,22 +28,27 @@ class Recorder:
         self.path, self.every, self.chunk = Path(path), every, chunk
         self.variables = {inst: list(names) for inst, names in variables.items() if names}
         self.columns = ["time"] + [f"{i}.{n}" for i, names in self.variables.items() for n in names]
-        self._rows: list[list[Any]] = []
+        self._rows: list[str] = []
         self._readers: list[Callable[[], list[Any]]] | None = None
         self.rows_written = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with self.path.open("w", newline="") as f:
             csv.writer(f).writerow(self.columns)
 
+    def prepare(self, execution: Execution) -> None:
+        """Register the recorded variables: read with the connected outputs, no extra calls."""
+        if not execution.slaves:
+            self._readers = [execution.watch(i, names) for i, names in self.variables.items()]
+
     def __call__(self, execution: Execution, k: int, t: float) -> None:
         if k % self.every:
             return
-        if self._readers is None:  # resolved once, at the first observation
+        if self._readers is None:  # not prepared (added after initialization): direct reads
             self._readers = [execution.reader(i, names) for i, names in self.variables.items()]
-        row: list[Any] = [repr(t)]
+        parts = [repr(t)]
         for read in self._readers:
-            row += [repr(float(v)) for v in read()]
-        self._rows.append(row)
+            parts += map(repr, map(float, read()))
+        self._rows.append(",".join(parts))  # numbers only: no quoting needed
         if len(self._rows) >= self.chunk:
             self.flush()
 
@@ -52,6 +57,6 @@ class Recorder:
         if not self._rows:
             return
         with self.path.open("a", newline="") as f:
-            csv.writer(f).writerows(self._rows)
+            f.write("".join(row + "\r\n" for row in self._rows))  # as csv.writer: CRLF
         self.rows_written += len(self._rows)
         self._rows.clear()

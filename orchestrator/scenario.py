@@ -11,6 +11,7 @@ copy one to start your own.
 from __future__ import annotations
 
 import fnmatch
+import logging
 import math
 import os
 import sys
@@ -36,6 +37,7 @@ __all__ = [
     "load_scenario",
 ]
 
+log = logging.getLogger(__name__)
 HERE = Path(__file__).resolve().parent
 BUILTIN_DIR = HERE / "scenarios"
 DEFAULT_SYSTEM = HERE / "systems" / "OspSystemStructure.xml"
@@ -407,7 +409,11 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
 def _windows(
     entries: Any, duration: float | None, problems: list[tuple[str, str]]
 ) -> tuple[tuple[str, float, float], ...]:
-    """The ``[[windows]]``: a name, a start and an optional end (default: the run's end)."""
+    """The ``[[windows]]``: a name, a start and an optional end (default: the run's end).
+
+    A window past the end of a run (shortened by ``--duration``) is skipped, or cut at the end,
+    with a warning.
+    """
     if not isinstance(entries, list):
         problems.append(("windows", "must be an array of tables [[windows]]"))
         return ()
@@ -424,12 +430,19 @@ def _windows(
         bad = len(problems)
         if not (isinstance(name, str) and name):
             problems.append((f"{key}.name", f"must be a non-empty string, not {name!r}"))
-        if not (_number(start) and start >= 0 and (duration is None or start < duration)):
-            problems.append(
-                (f"{key}.start", f"must be within the run [0, {duration}) s, not {start!r}")
+        if not (_number(start) and start >= 0):
+            problems.append((f"{key}.start", f"must be a number >= 0 [s], not {start!r}"))
+        elif "end" in w and not (_number(end) and end > start):
+            problems.append((f"{key}.end", f"must be a number > start = {start} [s], not {end!r}"))
+        if len(problems) > bad or duration is None:  # no duration: reported already
+            continue
+        if start >= duration:  # a run shortened by --duration
+            log.warning("window %r starts at %g s, after the run's end: not assessed", name, start)
+            continue
+        if end > duration:
+            log.warning(
+                "window %r ends at %g s, after the run: assessed to %g s", name, end, duration
             )
-        elif not (_number(end) and end > start and (duration is None or end <= duration)):
-            problems.append((f"{key}.end", f"must be in ({start}, {duration}] s, not {end!r}"))
-        if len(problems) == bad:
-            windows.append((str(name), float(start), float(end)))
+            end = duration
+        windows.append((str(name), float(start), float(end)))
     return tuple(windows)

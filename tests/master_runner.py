@@ -4,7 +4,8 @@ Usage: ``python tests/master_runner.py CONFIG.json RESULT.json`` with CONFIG
 {"system": path, "fmu_dirs": [..], "step": h, "duration": T, "algorithm": "...",
 "order": [...] | null, "steps": {instance: h} | null, "start_values": {...},
 "events": [[t, instance, variable, value]], "record": {instance: [names]}}.
-RESULT: {"rows": [[t, values...], ...], "error": str | null}.
+RESULT: {"rows": [[t, values...], ...], "watched": the same rows read through
+``Execution.watch`` (with the connected outputs), "error": str | null}.
 """
 
 from __future__ import annotations
@@ -34,13 +35,20 @@ def main(config_path: str, out_path: str) -> None:
         rows.append(row)  # ex.read resolves references per call: fine for a test
 
     execution.add_observer(observe)
+    watched_rows: list[list[float]] = []
+    readers = [execution.watch(inst, names) for inst, names in record.items()]
+
+    def observe_watched(ex: Execution, k: int, t: float) -> None:
+        watched_rows.append([t, *(float(v) for read in readers for v in read())])
+
+    execution.add_observer(observe_watched)
     error = None
     try:
         execution.run(config["duration"])
     except SimulationError as err:
         error = {"message": str(err), "instance": err.instance, "time": err.time,
                  "function": err.function, "status": err.status, "log": err.log}
-    Path(out_path).write_text(json.dumps({"rows": rows, "error": error}))
+    Path(out_path).write_text(json.dumps({"rows": rows, "watched": watched_rows, "error": error}))
 
 
 if __name__ == "__main__":

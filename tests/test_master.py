@@ -75,7 +75,10 @@ def _run(tmp_path: Path, **config: Any) -> dict[str, Any]:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(out.read_text())  # type: ignore[no-any-return]
+    result: dict[str, Any] = json.loads(out.read_text())
+    # what a recorder reads with the connected outputs (watch) is what a direct read gives
+    assert result["watched"] == result["rows"]
+    return result
 
 
 def _chain(tmp_path: Path, toy_dir: Path, source_step: float | None = None) -> Path:
@@ -142,7 +145,7 @@ def test_multi_rate_by_integer_step_ratio(toy_dir: Path, tmp_path: Path) -> None
         step=H,
         duration=2.0,
         algorithm="gauss-seidel",
-        record={"source": ["y"]},
+        record={"source": ["y"], "gain1": ["u"]},  # an input of a slave fed every step
     )
     rows = np.array(result["rows"])
     k = np.arange(1, len(rows))
@@ -160,7 +163,7 @@ def test_events_set_inputs_at_their_time(toy_dir: Path, tmp_path: Path) -> None:
         step=H,
         duration=1.0,
         events=[[0.5, "g", "u", 2.0]],
-        record={"g": ["y"]},
+        record={"g": ["y", "u"]},  # u: an input set by the event
     )
     rows = np.array(result["rows"])
     changed = rows[rows[:, 1] == 10.0, 0]

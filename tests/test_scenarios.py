@@ -104,8 +104,8 @@ def _scenario(top: dict[str, object], extra: str = "") -> str:
         ),
         ({}, "[[events]]\ntime = 0.5\ninstance = 'plant'", "events[0]", "missing value, variable"),
         ({}, "[record]\ninterval = 0.07", "record.interval", "multiple of step"),
-        ({}, "[[windows]]\nname = 'w'\nstart = 1.0", "windows[0].start", "within the run"),
-        ({}, "[[windows]]\nname = 'w'\nstart = 0.5\nend = 0.2", "windows[0].end", "(0.5, 1.0]"),
+        ({}, "[[windows]]\nname = 'w'\nstart = -1.0", "windows[0].start", "must be a number >= 0"),
+        ({}, "[[windows]]\nname = 'w'\nstart = 0.5\nend = 0.2", "windows[0].end", "> start = 0.5"),
         ({}, "[[windows]]\nstart = 0.5", "windows[0].name", "non-empty string"),
         ({}, "[[windows]]\nname = 'w'\nstart = 0.5\nto = 1", "windows[0].to", "unknown key"),
         ({}, "[record.variables]\nplant = ['pose.q*']", "record.variables.plant", "matches no"),
@@ -216,3 +216,10 @@ def test_cli_list_names_every_builtin(fmu_dir: Path) -> None:
     proc = _cli("list", fmus=fmu_dir)
     assert proc.returncode == 0
     assert {line.split()[0] for line in proc.stdout.splitlines()} == EXPECTED
+
+
+def test_windows_past_a_shortened_run_are_skipped_or_cut(tmp_path: Path) -> None:
+    text = GOOD + "[[windows]]\nname = 'late'\nstart = 5.0\n[[windows]]\nname = 'cut'\n"
+    text += "start = 0.5\nend = 9.0\n"
+    scenario = load_scenario(_write(tmp_path, text))
+    assert scenario.windows == (("cut", 0.5, 1.0),)

@@ -32,6 +32,8 @@ __all__ = ["SuiteSlave", "UnitReal", "Var", "vector_vars"]
 _PINNED: list[object] = []  # see SuiteSlave._fatal
 
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
+_FMI_TYPE = {float: "Real", int: "Integer", bool: "Boolean"}
+_VECTOR_NAMES: dict[tuple[str, tuple[str, ...]], tuple[str, ...]] = {}  # "pose" → "pose.x", …
 
 # FMI 2.0 modelDescription child order (fmi2ModelDescription.xsd).
 _ORDER = (
@@ -128,6 +130,7 @@ class SuiteSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.values: dict[str, Any] = {}
+        self._names: dict[type, dict[int, str]] = {float: {}, int: {}, bool: {}}
         self._failed = False
         if self.parameter_set is not None:
             self.add_parameters(self.parameter_set)
@@ -198,6 +201,45 @@ class SuiteSlave(Fmi2Slave):
         else:
             raise TypeError(f"{name}: unsupported type {kind}")
         self.register_variable(var, nested=False)
+        self._names[kind][var.value_reference] = name
+
+    # ------------------------------------------------------------ FMI get/set, every step
+    # pythonfmu's own go through a getter closure and an isinstance per variable; these read the
+    # same dictionary by value reference (same values, same TypeError for a wrong type).
+
+    def _get(self, kind: type, vrs: list[int]) -> list[Any]:
+        names, values = self._names[kind], self.values
+        try:
+            return [kind(values[names[vr]]) for vr in vrs]
+        except KeyError as err:
+            raise TypeError(f"Variable with valueReference={err.args[0]} is not of type "
+                            f"{_FMI_TYPE[kind]}!") from None  # fmt: skip
+
+    def _set(self, kind: type, vrs: list[int], new: list[Any]) -> None:
+        names = self._names[kind]
+        if any(vr not in names for vr in vrs):
+            bad = next(vr for vr in vrs if vr not in names)
+            raise TypeError(f"Variable with valueReference={bad} is not of type {_FMI_TYPE[kind]}!")
+        for vr, value in zip(vrs, new, strict=False):
+            self.values[names[vr]] = value
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return self._get(float, vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get(int, vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get(bool, vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set(float, vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set(int, vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set(bool, vrs, values)
 
     # ------------------------------------------------------------ model description
 
@@ -235,9 +277,13 @@ class SuiteSlave(Fmi2Slave):
 
     def publish_vectors(self, *vectors: tuple[str, tuple[str, ...], Any]) -> None:
         """Set ``prefix.<axis>`` outputs from ``(prefix, axes, values)`` triples, as floats."""
+        out = self.values
         for prefix, axes, values in vectors:
-            for axis, value in zip(axes, values, strict=True):
-                self.values[f"{prefix}.{axis}"] = float(value)
+            names = _VECTOR_NAMES.get((prefix, axes))
+            if names is None:
+                names = _VECTOR_NAMES[prefix, axes] = tuple(f"{prefix}.{a}" for a in axes)
+            for name, value in zip(names, values, strict=True):
+                out[name] = float(value)
 
     def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
         """Current values of ``names`` (inputs, typically)."""
