@@ -56,7 +56,8 @@ def _hourly(signals_csv: Path) -> pd.DataFrame:
     """Per simulated hour, read in chunks (the file holds every output at 20 Hz)."""
     parts = []
     for chunk in pd.read_csv(signals_csv, usecols=COLUMNS, chunksize=200_000):
-        chunk["hour"] = (chunk["time"] // 3600).astype(int)
+        # hour h holds (3600 h, 3600 (h + 1)]; t = 0 belongs to hour 0
+        chunk["hour"] = np.maximum(np.ceil(chunk["time"] / 3600.0) - 1, 0).astype(int)
         chunk["d2"] = chunk["plant.pose.x"] ** 2 + chunk["plant.pose.y"] ** 2
         chunk["e2"] = (chunk["controller.estimate.x"] - chunk["plant.pose.x"]) ** 2 + (
             chunk["controller.estimate.y"] - chunk["plant.pose.y"]

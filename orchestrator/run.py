@@ -14,6 +14,7 @@ The suite's conventions live here, not in the master: the scenario's ``seed`` is
 from __future__ import annotations
 
 import datetime
+import functools
 import json
 import logging
 import time
@@ -59,13 +60,18 @@ class RunInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a run returns: its folder, the recorded columns that the metrics and plots read
-    (every recorded column is in ``run_dir/signals.csv``), the metrics and the wall time."""
+    """What a run returns: its folder, the metrics and the wall time; :attr:`signals` loads
+    every recorded column from ``run_dir/signals.csv`` when asked (a long run's file can be
+    large: read only some columns with ``pandas.read_csv(..., usecols=...)``)."""
 
     run_dir: Path
-    signals: pd.DataFrame
     metrics: Metrics
     wall_time: float
+
+    @functools.cached_property
+    def signals(self) -> pd.DataFrame:
+        """Every recorded signal: ``time`` and one ``<instance>.<variable>`` column each."""
+        return pd.read_csv(self.run_dir / "signals.csv")
 
 
 def _has(scenario: Scenario, instance: str, variable: str) -> bool:
@@ -105,6 +111,25 @@ def _start(scenario: Scenario, inst: str, var: str, default: float) -> float:
         return default
     v = next((v for v in sim.model.modelVariables if v.name == var), None)
     return float(v.start) if v is not None and v.start is not None else default
+
+
+PLOT_ROWS = 20_000
+"""Most rows a plot draws: a figure is ~1 000 pixels wide, and a 6 h run at 20 Hz has 432 001."""
+
+
+def _read_columns(path: Path, columns: set[str], every: int = 1) -> pd.DataFrame:
+    """``columns`` of a signals file (those present), every ``every``-th row from the first
+    and always the last, read in chunks: memory holds only what is kept."""
+    parts, offset, last = [], 0, None
+    for chunk in pd.read_csv(path, usecols=lambda c: c in columns, chunksize=100_000):
+        start = (-offset) % every
+        parts.append(chunk.iloc[start::every])
+        last, offset = chunk.iloc[-1:], offset + len(chunk)
+    if not parts:
+        return pd.read_csv(path, usecols=lambda c: c in columns)
+    if every > 1 and last is not None and (offset - 1) % every:
+        parts.append(last)
+    return pd.concat(parts, ignore_index=True)
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
@@ -212,13 +237,9 @@ def run_scenario(
         if record["status"] != "running":
             _write_json(run_dir / "run.json", record)
     wall_time = record["wall_time"]
-    # Only the columns the metrics (and plots) read: a 6 h run at 20 Hz keeps the rest on disk.
-    needed = set(metrics_columns())
-    if plots:
-        from .plots import columns_read as plot_columns  # noqa: PLC0415 - matplotlib
-
-        needed |= set(plot_columns())
-    signals = pd.read_csv(run_dir / "signals.csv", usecols=lambda c: c in needed)
+    # Only the columns the metrics read, every row; the plots get theirs thinned to at most
+    # PLOT_ROWS rows. A 6 h run at 20 Hz keeps the rest on disk (benchmarks/soak.py).
+    signals = _read_columns(run_dir / "signals.csv", set(metrics_columns()))
     thrust_max = _start(scenario, "plant", "thrust_max", _THRUST_MAX_DEFAULT)
     metrics = compute_metrics(
         signals,
@@ -234,10 +255,14 @@ def run_scenario(
     )
     figures: list[Path] = []
     if plots:
+        from .plots import columns_read as plot_columns  # noqa: PLC0415 - matplotlib
         from .plots import plot_all  # noqa: PLC0415 - matplotlib only when a run wants plots
 
+        every = max(1, -(-len(signals) // PLOT_ROWS))  # ceil
+        shown = _read_columns(run_dir / "signals.csv", set(plot_columns()), every)
+
         figures = plot_all(
-            signals,
+            shown,
             run_dir / "plots",
             target=scenario.target,
             radius=scenario.radius,
@@ -254,4 +279,4 @@ def run_scenario(
     }
     write_report(run_dir, title=scenario.title, summary=summary, metrics=metrics, plots=figures)
     _write_json(run_dir / "run.json", record)
-    return RunResult(run_dir, signals, metrics, wall_time)
+    return RunResult(run_dir, metrics, wall_time)

@@ -8,9 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
+from orchestrator.run import _read_columns
 from orchestrator.scenario import ScenarioError, builtin_scenarios, load_scenario
 
 from .conftest import ROOT
@@ -223,3 +225,17 @@ def test_windows_past_a_shortened_run_are_skipped_or_cut(tmp_path: Path) -> None
     text += "start = 0.5\nend = 9.0\n"
     scenario = load_scenario(_write(tmp_path, text))
     assert scenario.windows == (("cut", 0.5, 1.0),)
+
+
+@pytest.mark.parametrize("every", [1, 7, 100_000])
+def test_signals_are_thinned_across_chunks_keeping_the_last_row(tmp_path: Path, every: int) -> None:
+    n = 250_001  # three chunks of the reader
+    path = tmp_path / "signals.csv"
+    pd.DataFrame({"time": np.arange(n) * 0.05, "k": np.arange(n), "other": 0.0}).to_csv(
+        path, index=False
+    )
+    thinned = _read_columns(path, {"time", "k", "absent"}, every)
+    assert list(thinned.columns) == ["time", "k"]
+    expected = list(range(0, n, every))
+    expected += [] if expected[-1] == n - 1 else [n - 1]
+    assert thinned["k"].tolist() == expected
