@@ -269,24 +269,21 @@ def _scenario_rows(scenario: str, duration: float, repeat: int, tmp: Path) -> st
 
 
 def _growth(scenario: str, durations: list[float], tmp: Path) -> str:
-    rows = []
-    base: float | None = None
-    for duration in durations:
+    """Wall time against duration: constant marginal cost (Δwall/Δduration) = linear growth;
+    the intercept is instantiation and initialisation."""
+    rows, previous = [], None
+    for duration in sorted(durations):
         result = _time("fmpy GS", scenario, duration, tmp, 0.05)
         if "wall" not in result:
             rows.append([f"{duration:g}", "failed: " + result["error"], "", ""])
             continue
-        per_second = result["wall"] / duration
-        base = base or per_second
-        rows.append(
-            [
-                f"{duration:g}",
-                f"{result['wall']:.2f}",
-                f"{1e3 * per_second:.2f}",
-                f"{per_second / base:.2f}",
-            ]
-        )
-    header = ["duration [s]", "wall [s]", "wall per simulated s [ms]", "relative"]
+        wall = result["wall"]
+        marginal = "-"
+        if previous is not None:
+            marginal = f"{1e3 * (wall - previous[1]) / (duration - previous[0]):.2f}"
+        rows.append([f"{duration:g}", f"{wall:.2f}", f"{1e3 * wall / duration:.2f}", marginal])
+        previous = (duration, wall)
+    header = ["duration [s]", "wall [s]", "wall per simulated s [ms]", "marginal [ms per s]"]
     return f"fmpy GS, {scenario}: wall time against duration\n\n{_table(rows, header)}\n"
 
 
@@ -294,10 +291,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--scenarios",
-        nargs="+",
+        nargs="*",
         default=["paper-b=107", "station-keeping=600"],
         metavar="NAME=SECONDS",
-        help="scenarios and durations (default paper-b=107 station-keeping=600)",
+        help="scenarios and durations (default paper-b=107 station-keeping=600; none: skip)",
     )
     parser.add_argument("--repeat", type=int, default=3, help="runs per engine (median)")
     parser.add_argument(

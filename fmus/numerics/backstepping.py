@@ -30,6 +30,8 @@ from .geometry import column_positions
 from .hydrodynamics import (
     coriolis,
     coriolis_jacobian,
+    drag_jacobian_rows,
+    drag_load,
     mass_diagonal,
     morison_drag,
     morison_drag_jacobian,
@@ -148,6 +150,7 @@ class ControllerModel:
     m33: float
     positions: NDArray[np.float64]
     observer: ObserverModel
+    position_rows: list[list[float]]  # positions.tolist(), for the law
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> ControllerModel:
@@ -161,6 +164,7 @@ class ControllerModel:
             m33=m33,
             positions=positions,
             observer=ObserverModel(params.ekf, m11, m33, positions, params.drag, params.coriolis),
+            position_rows=positions.tolist(),
         )
 
     def hydro(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -217,64 +221,88 @@ def law(
     p = model.params
     g = p.gains
     s_gain = g.k + g.k1
-    c_xy = np.array([g.c_u, g.c_v])
+    c_u, c_v = g.c_u, g.c_v
     m11, m33 = model.m11, model.m33
-    psi = eta[2]
-    psi_e = wrap_angle(psi - eta_r[2])
-    e = eta[:2] - eta_r[:2]
-    rot = rotation(psi)
-    rho = rot.T @ e
-    nu_e = nu - nu_r
-    rot_back = rotation(-psi_e)
-    d = nu_r[:2] - rot_back @ nu_r[:2]
-    z_xy = nu_e[:2] + s_gain * rho
-    z_r = nu_e[2] + g.c_psi * psi_e
+    x, y, psi = eta.tolist()
+    u, v, r = nu.tolist()
+    x_r, y_r, psi_r = eta_r.tolist()
+    u_r, v_r, r_r = nu_r.tolist()
+    # On Python floats: the law runs at every sample. Vector notation of the docstring:
+    psi_e = wrap_angle(psi - psi_r)
+    e_x, e_y = x - x_r, y - y_r
+    c, s = math.cos(psi), math.sin(psi)
+    rho0, rho1 = c * e_x + s * e_y, -s * e_x + c * e_y  # R(ψ)ᵀ e
+    ue, ve, re = u - u_r, v - v_r, r - r_r  # ν_e
+    cb, sb = math.cos(-psi_e), math.sin(-psi_e)  # R(−ψ_e)
+    d0, d1 = u_r - (cb * u_r - sb * v_r), v_r - (sb * u_r + cb * v_r)
+    z_u, z_v = ue + s_gain * rho0, ve + s_gain * rho1
+    z_r = re + g.c_psi * psi_e
 
-    h = model.hydro(nu)
-    load = h + tau_c if bias_b is None else h + tau_c + bias_b
-    nu_dot = load / np.array([m11, m11, m33])
-    tau_des = np.empty(3)
-    tau_des[:2] = -h[:2] + m11 * (
-        -(s_gain + c_xy) * nu_e[:2] - s_gain * d - (g.lambda_p + c_xy * s_gain) * rho
-    )
+    h0, h1, h2 = drag_load(p.drag, model.position_rows, u, v, r, 0.0, 0.0)
+    jac = drag_jacobian_rows(p.drag, model.position_rows, u, v, r, 0.0, 0.0)
+    if p.coriolis:  # ĉ(ν) and its Jacobian
+        h0, h1 = h0 + m11 * v * r, h1 + -m11 * u * r
+        coriolis_rows = ((0.0, m11 * r, m11 * v), (-m11 * r, 0.0, -m11 * u))
+        for row, add in zip(jac, coriolis_rows, strict=False):  # its third row is 0
+            row[:] = [a + b for a, b in zip(row, add, strict=True)]
+    t0, t1, t2 = tau_c.tolist()
+    b0, b1, b2 = (0.0, 0.0, 0.0) if bias_b is None else bias_b.tolist()
+    if bias_b is None:
+        load = (h0 + t0, h1 + t1, h2 + t2)
+    else:
+        load = (h0 + t0 + b0, h1 + t1 + b1, h2 + t2 + b2)
+    nd0, nd1, nd2 = load[0] / m11, load[1] / m11, load[2] / m33  # ν̇ along the model
     k_r, k_psi = g.c_psi + g.c_r, g.lambda_psi + g.c_r * g.c_psi
-    tau_des[2] = -h[2] - m33 * (k_r * nu_e[2] + k_psi * psi_e)
-
-    r = nu[2]
-    rho_dot = nu_e[:2] + d + r * np.array([rho[1], -rho[0]])
-    d_dot = nu_e[2] * (rot_back @ np.array([-nu_r[1], nu_r[0]]))
-    h_dot = model.hydro_jacobian(nu) @ nu_dot
-    tau_des_dot = np.empty(3)
-    tau_des_dot[:2] = -h_dot[:2] + m11 * (
-        -(s_gain + c_xy) * nu_dot[:2] - s_gain * d_dot - (g.lambda_p + c_xy * s_gain) * rho_dot
-    )
-    tau_des_dot[2] = -h_dot[2] - m33 * (k_r * nu_dot[2] + k_psi * nu_e[2])
+    lp_u, lp_v = g.lambda_p + c_u * s_gain, g.lambda_p + c_v * s_gain
+    tau_des = [
+        -h0 + m11 * (-(s_gain + c_u) * ue - s_gain * d0 - lp_u * rho0),
+        -h1 + m11 * (-(s_gain + c_v) * ve - s_gain * d1 - lp_v * rho1),
+        -h2 - m33 * (k_r * re + k_psi * psi_e),
+    ]
+    rd0, rd1 = ue + d0 + r * rho1, ve + d1 + r * -rho0  # ρ̇
+    dd0, dd1 = re * (cb * -v_r - sb * u_r), re * (sb * -v_r + cb * u_r)  # ḋ
+    hd0, hd1, hd2 = (row[0] * nd0 + row[1] * nd1 + row[2] * nd2 for row in jac)  # ḣ
+    tau_des_dot = [
+        -hd0 + m11 * (-(s_gain + c_u) * nd0 - s_gain * dd0 - lp_u * rd0),
+        -hd1 + m11 * (-(s_gain + c_v) * nd1 - s_gain * dd1 - lp_v * rd1),
+        -hd2 - m33 * (k_r * nd2 + k_psi * re),
+    ]
     if bias_b is not None:
-        tau_des -= bias_b
+        tau_des = [tau_des[0] - b0, tau_des[1] - b1, tau_des[2] - b2]
         # b is constant in {I}: in {B} it turns with the platform, d/dt R3(ψ)ᵀ b = r·J'·b_B.
-        tau_des_dot[:2] -= r * np.array([bias_b[1], -bias_b[0]])
-
-    z = np.array([z_xy[0], z_xy[1], z_r])
-    zeta = z / np.array([m11, m11, m33])
-    z_dot = np.empty(3)
-    z_dot[:2] = nu_dot[:2] + s_gain * rho_dot
-    z_dot[2] = nu_dot[2] + g.c_psi * nu_e[2]
-    zeta_dot = z_dot / np.array([m11, m11, m33])
-    lyap = 0.5 * (g.lambda_p * rho @ rho + z_xy @ z_xy + g.lambda_psi * psi_e**2 + z_r**2)
+        tau_des_dot[0] -= r * b1
+        tau_des_dot[1] -= r * -b0
+    lyap = 0.5 * (
+        (g.lambda_p * rho0 * rho0 + g.lambda_p * rho1 * rho1)
+        + (z_u * z_u + z_v * z_v)
+        + g.lambda_psi * psi_e**2
+        + z_r**2
+    )
     return LawTerms(
-        error=np.array([e[0], e[1], psi_e]),
-        rho=rho,
-        z=z,
-        tau_des=tau_des,
-        tau_des_dot=tau_des_dot,
-        zeta=zeta,
-        zeta_dot=zeta_dot,
-        nu_dot=nu_dot,
-        lyapunov_pose=float(lyap),
+        error=np.array([e_x, e_y, psi_e]),
+        rho=np.array([rho0, rho1]),
+        z=np.array([z_u, z_v, z_r]),
+        tau_des=np.array(tau_des),
+        tau_des_dot=np.array(tau_des_dot),
+        zeta=np.array([z_u / m11, z_v / m11, z_r / m33]),
+        zeta_dot=np.array(
+            [(nd0 + s_gain * rd0) / m11, (nd1 + s_gain * rd1) / m11, (nd2 + g.c_psi * re) / m33]
+        ),
+        nu_dot=np.array([nd0, nd1, nd2]),
+        lyapunov_pose=lyap,
     )
 
 
 # ---------------------------------------------------------------- one controller sample
+
+
+_INPUT_NAMES = (
+    ("pose_meas", ("x", "y", "psi")),
+    ("velocity_meas", ("u", "v", "r")),
+    ("tau_c", ("Fx", "Fy", "Nz")),
+    ("reference", ("x", "y", "psi")),
+    ("reference", ("u", "v", "r")),
+)
 
 
 @dataclass(frozen=True)
@@ -288,22 +316,28 @@ class ControllerInputs:
     reference_velocity: NDArray[np.float64]
     gnss_ok: bool = True
 
+    def vectors(self) -> tuple[NDArray[np.float64], ...]:
+        """The input vectors, in the order of :meth:`named`."""
+        return (
+            self.pose_meas,
+            self.velocity_meas,
+            self.tau_c,
+            self.reference_pose,
+            self.reference_velocity,
+        )
+
     def named(self) -> list[tuple[str, float]]:
         """Every input as (name, value): ``pose_meas.x``, …, ``reference.r``."""
         return [
             (f"{prefix}.{axis}", float(value))
-            for prefix, axes, values in (
-                ("pose_meas", ("x", "y", "psi"), self.pose_meas),
-                ("velocity_meas", ("u", "v", "r"), self.velocity_meas),
-                ("tau_c", ("Fx", "Fy", "Nz"), self.tau_c),
-                ("reference", ("x", "y", "psi"), self.reference_pose),
-                ("reference", ("u", "v", "r"), self.reference_velocity),
-            )
+            for (prefix, axes), values in zip(_INPUT_NAMES, self.vectors(), strict=True)
             for axis, value in zip(axes, values, strict=True)
         ]
 
     def check(self) -> None:
         """Raise :class:`InputError` naming every non-finite input."""
+        if np.isfinite(np.concatenate(self.vectors())).all():  # the common case, fast
+            return
         problems = [
             Problem(name, value, "must be finite")
             for name, value in self.named()
@@ -328,12 +362,8 @@ class ControllerOutputs:
 
     def finite(self) -> bool:
         """Every output is finite."""
-        return bool(
-            math.isfinite(self.lyapunov)
-            and np.all(np.isfinite(self.tau_cmd))
-            and np.all(np.isfinite(self.error))
-            and np.all(np.isfinite(self.estimate))
-        )
+        vectors = (self.tau_cmd, self.error, self.estimate)
+        return math.isfinite(self.lyapunov) and bool(np.isfinite(np.concatenate(vectors)).all())
 
 
 StateT = TypeVar("StateT")

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 __all__ = [
     "coriolis",
     "coriolis_jacobian",
+    "drag_jacobian_rows",
     "drag_load",
     "mass_diagonal",
     "morison_drag",
@@ -91,8 +92,15 @@ def morison_drag_jacobian(
     """
     u, v, r = (float(a) for a in nu)
     u_c, v_c = float(current_b[0]), float(current_b[1])
+    return np.array(drag_jacobian_rows(k_d, positions.tolist(), u, v, r, u_c, v_c))
+
+
+def drag_jacobian_rows(
+    k_d: float, positions: list[list[float]], u: float, v: float, r: float, u_c: float, v_c: float
+) -> list[list[float]]:
+    """:func:`morison_drag_jacobian` on Python floats, as rows."""
     rows = [[0.0] * 3 for _ in range(3)]
-    for xi, yi in positions.tolist():
+    for xi, yi in positions:
         rel_x, rel_y = u - r * yi - u_c, v + r * xi - v_c
         speed = math.hypot(rel_x, rel_y)
         if speed == 0.0:
@@ -107,7 +115,7 @@ def morison_drag_jacobian(
         for acc, row in zip(rows, (row0, row1, row2), strict=True):
             for j in range(3):
                 acc[j] += row[j]
-    return np.array(rows)
+    return rows
 
 
 def coriolis_jacobian(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:
