@@ -1,0 +1,51 @@
+"""Speed work must not move results (issue #9: no change beyond 1e-12): the closed loop over
+the numerics, on two built-in scenarios, against values computed before the performance work
+(``tests/data/closed_loop_golden.json``, its ``about`` says how)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmus.numerics import allocation, backstepping, plant
+from fmus.numerics.closed_loop import simulate
+from fmus.numerics.parameters import ParamSet, from_flat, specs
+from orchestrator.run import start_values
+from orchestrator.scenario import load_scenario
+
+GOLDEN = json.loads((Path(__file__).parent / "data" / "closed_loop_golden.json").read_text())
+
+
+@pytest.fixture(autouse=True)
+def _built(fmu_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("name", sorted(GOLDEN["scenarios"]))
+def test_closed_loop_is_unchanged_within_1e_12(name: str) -> None:
+    golden = GOLDEN["scenarios"][name]
+    scenario = load_scenario(name, overrides={"duration": golden["duration"]})
+    values = start_values(scenario)
+
+    def params(cls: type[ParamSet], instance: str) -> ParamSet:
+        names = {s.name for s in specs(cls)}
+        return from_flat(cls, {k: v for k, v in values.get(instance, {}).items() if k in names})
+
+    result = simulate(
+        params(plant.PlantParams, "plant"),  # type: ignore[arg-type]
+        params(backstepping.ControllerParams, "controller"),  # type: ignore[arg-type]
+        params(allocation.AllocatorParams, "allocator"),  # type: ignore[arg-type]
+        golden["duration"],
+        scenario.step,
+        scenario.target,
+    )
+    rows = golden["rows"]
+    for field in ("pose", "velocity", "thrust", "energy", "tau_cmd"):
+        expected = np.array(golden[field])
+        got = getattr(result, field)[rows]
+        scale = np.maximum(np.abs(expected).max(axis=0), 1.0)  # per column
+        assert np.max(np.abs(got - expected) / scale) <= 1e-12, field
