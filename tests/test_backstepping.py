@@ -348,3 +348,13 @@ def test_inputs_that_overflow_the_law_are_refused_not_published_as_inf(variant: 
         model, state, bs.ControllerInputs(START_ETA, START_NU, ZERO3, big, ZERO3), 0.05
     )
     assert out.finite()
+
+
+
+def test_a_reference_rate_that_overflows_is_refused_not_raised() -> None:
+    """Found by the wrapper fuzz: z_r² of a 1e300 rad/s reference rate overflows a float."""
+    model = _model(variant=1, observer=0)
+    huge = np.array([1e30, 1e30, 1e300])
+    inputs = bs.ControllerInputs(START_ETA, START_NU, ZERO3, ZERO3, huge)
+    with pytest.raises(InputError, match=r"input out of range: reference\.r = 1e\+300"):
+        bs.control_step(model, bs.controller_init(), inputs, 0.05)

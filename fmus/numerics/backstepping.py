@@ -276,7 +276,7 @@ def law(
         (g.lambda_p * rho0 * rho0 + g.lambda_p * rho1 * rho1)
         + (z_u * z_u + z_v * z_v)
         + g.lambda_psi * psi_e**2
-        + z_r**2
+        + z_r * z_r  # not **: a Python float's ** raises OverflowError, * gives inf
     )
     return LawTerms(
         error=np.array([e_x, e_y, psi_e]),

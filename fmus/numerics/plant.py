@@ -332,6 +332,14 @@ class PlantOutputs:
 # ---------------------------------------------------------------- dynamics
 
 
+def _pow15(j: float) -> float:
+    """j^1.5, inf where it overflows (a float's ** raises OverflowError; numpy's gives inf)."""
+    try:
+        return j**1.5
+    except OverflowError:
+        return math.inf
+
+
 def pose_uv(x: NDArray[np.float64]) -> tuple[float, float, float]:
     """(ψ, u, v) of a state vector, as Python floats."""
     psi, u, v = x[2:5].tolist()
@@ -405,7 +413,7 @@ def _derivative(
         ),
         jp[0] * jp[0] + jp[1] * jp[1] + jp[2] * jp[2],
         jp[0] + jp[1] + jp[2],
-        (jp[0] ** 1.5 + jp[1] ** 1.5 + jp[2] ** 1.5) / model.nozzle_factor,
+        (_pow15(jp[0]) + _pow15(jp[1]) + _pow15(jp[2])) / model.nozzle_factor,
     ]
     if p.waves.first_order:
         return np.array([*dx, *model.waves.derivative(x[_XI], wave_noise)])
