@@ -101,17 +101,41 @@ def test_faults_at_sea_are_survived(
 
 # (--set, instance, fragments the message must hold: the variable, its value, what is allowed)
 REFUSED_BY_AN_FMU = [
-    ("plant.mass=-1.0", "plant", ["mass = -1.0", "must be a finite number > 0"]),
-    ("plant.seed=-5", "plant", ["seed = -5", "must be an integer >= 0"]),
-    ("plant.wind.components=0", "plant", ["wind.components = 0", ">= 1 and <= 10000"]),
-    ("controller.variant=3", "controller", ["variant = 3", "must be an integer >= 1 and <= 2"]),
-    ("controller.gains_a.k=-0.5", "controller", ["gains_a.k = -0.5", "must be a finite number"]),
-    ("allocator.tul.a=-1.0", "allocator", ["tul.a = -1.0", "must be a finite number > 0"]),
-    ("allocator.saturation=7", "allocator", ["saturation = 7", "must be an integer"]),
+    ("paper-a", "plant.mass=-1.0", "plant", ["mass = -1.0", "must be a finite number > 0"]),
+    ("paper-a", "plant.seed=-5", "plant", ["seed = -5", "must be an integer >= 0"]),
+    ("paper-a", "plant.wind.components=0", "plant", ["wind.components = 0", ">= 1 and <= 10000"]),
     (
+        "paper-a",
+        "controller.variant=3",
+        "controller",
+        ["variant = 3", "must be an integer >= 1 and <= 2"],
+    ),
+    (
+        "paper-a",
+        "controller.gains_a.k=-0.5",
+        "controller",
+        ["gains_a.k = -0.5", "must be a finite number"],
+    ),
+    (
+        "paper-a",
+        "allocator.tul.a=-1.0",
+        "allocator",
+        ["tul.a = -1.0", "must be a finite number > 0"],
+    ),
+    ("paper-a", "allocator.saturation=7", "allocator", ["saturation = 7", "must be an integer"]),
+    (
+        "paper-a",
         "controller.reference.x=1e200",
         "controller",
         ["reference.x = 1e+200", "too large: the control law overflows"],
+    ),
+    # the model-based PID, in the system where it is the controller
+    ("paper-pid", "controller.surge.zeta=0.0", "controller", ["surge.zeta = 0.0", "> 0"]),
+    (
+        "paper-pid",
+        "controller.reference.y=-1e200",
+        "controller",
+        ["reference.y = -1e+200", "too large: the control law overflows"],
     ),
 ]
 REFUSED_BY_THE_SCENARIO = [
@@ -122,12 +146,12 @@ REFUSED_BY_THE_SCENARIO = [
 ]
 
 
-@pytest.mark.parametrize(("setting", "instance", "fragments"), REFUSED_BY_AN_FMU)
+@pytest.mark.parametrize(("scenario", "setting", "instance", "fragments"), REFUSED_BY_AN_FMU)
 def test_bad_value_an_fmu_refuses_fails_the_run_cleanly(
-    fmu_dir: Path, tmp_path: Path, setting: str, instance: str, fragments: list[str]
+    fmu_dir: Path, tmp_path: Path, scenario: str, setting: str, instance: str, fragments: list[str]
 ) -> None:
     out = tmp_path / "run"
-    proc = _run(fmu_dir, "run", "paper-a", "--duration", "2", "--no-plots", "--out", str(out),
+    proc = _run(fmu_dir, "run", scenario, "--duration", "2", "--no-plots", "--out", str(out),
                 "--set", setting)  # fmt: skip
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr
