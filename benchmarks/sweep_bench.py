@@ -18,8 +18,8 @@ from orchestrator.sweep import load_sweep, run_sweep
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=8, help="number of cases (seeds)")
-    parser.add_argument("--duration", type=float, default=30.0, help="simulated seconds per case")
+    parser.add_argument("--cases", type=int, default=16, help="number of cases (seeds)")
+    parser.add_argument("--duration", type=float, default=107.0, help="simulated seconds per case")
     parser.add_argument("--workers", type=int, default=2, help="Dask worker processes")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
