@@ -23,6 +23,7 @@ import tempfile
 import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from ctypes import c_double, c_int, c_uint
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,7 @@ _LEVEL = (
     logging.INFO,
 )
 _TYPES = ("Real", "Integer", "Boolean")
+_CTYPES: dict[str, Any] = {"Real": c_double, "Integer": c_int, "Boolean": c_int}  # fmi2Real, …
 
 
 class SimulationError(RuntimeError):
@@ -232,6 +234,57 @@ class Slave:
                 values += self.call(f"get{t}", time, refs[t])
         return values
 
+    # Prepared calls for the run's every step: the value-reference and value buffers are made
+    # once and the FMU's C functions called directly (fmpy's per-call wrapper, its argument
+    # logging hook and its array allocations skipped); statuses are checked as in call().
+
+    def _c(self, function: str) -> Any:
+        return getattr(self._fmu.dll, function)  # the ctypes function fmpy typed at load
+
+    def _check(self, status: int, function: str, time: float) -> None:
+        if status > 1:  # worse than fmi2Warning, as fmpy
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            raise SimulationError(self.name, time, function, label, self.log_lines)
+
+    def getter(self, refs: dict[str, list[int]]) -> Callable[[float], list[Any]]:
+        """A prepared :meth:`get` of ``refs`` (valid after :meth:`instantiate`)."""
+        parts = [
+            (f"fmi2Get{t}", self._c(f"fmi2Get{t}"), (c_uint * len(vrs))(*vrs), len(vrs),
+             (_CTYPES[t] * len(vrs))())
+            for t, vrs in refs.items()
+            if vrs
+        ]  # fmt: skip
+        component, check = self._fmu.component, self._check
+
+        def get(time: float) -> list[Any]:
+            values: list[Any] = []
+            for function, c_function, vr, n, buffer in parts:
+                check(c_function(component, vr, n, buffer), function, time)
+                values += buffer
+            return values
+
+        return get
+
+    def setter(self, fmi_type: str, vrs: list[int]) -> Callable[[float, list[Any]], None]:
+        """A prepared ``set<fmi_type>`` of ``vrs`` (valid after :meth:`instantiate`)."""
+        function, c_function = f"fmi2Set{fmi_type}", self._c(f"fmi2Set{fmi_type}")
+        vr, n, kind = (c_uint * len(vrs))(*vrs), len(vrs), _CTYPES[fmi_type] * len(vrs)
+        component, check = self._fmu.component, self._check
+
+        def set_(time: float, values: list[Any]) -> None:
+            check(c_function(component, vr, n, kind(*values)), function, time)
+
+        return set_
+
+    def stepper(self) -> Callable[[float, float], None]:
+        """A prepared ``doStep`` (valid after :meth:`instantiate`)."""
+        c_function, component, check = self._c("fmi2DoStep"), self._fmu.component, self._check
+
+        def step(time: float, size: float) -> None:
+            check(c_function(component, time, size, 1), "fmi2DoStep", time)  # 1: fmi2True
+
+        return step
+
     def free(self) -> None:
         """Terminate and free, never raising (used in ``finally``)."""
         if not self.instantiated:
@@ -355,16 +408,15 @@ class Execution:
 
     def _outputs(self, name: str) -> None:
         """Refresh the cached connected outputs of ``name``: one grouped get per FMI type."""
-        refs = self._out_refs.get(name)
-        if refs is not None:
-            self.values[name] = self.slaves[name].get(refs, self.time(self.k))
+        get = self._getters.get(name)
+        if get is not None:
+            self.values[name] = get(self.time(self.k))
 
     def _feed(self, name: str) -> None:
         """Set the connected inputs of ``name`` from the cached outputs: one set per FMI type."""
-        slave = self.slaves[name]
-        for fmi_type, vrs, sources in self._feeds.get(name, ()):
-            values = [self.values[src][i] for src, i in sources]
-            slave.call(f"set{fmi_type}", self.time(self.k), vrs, values)
+        values, t = self.values, self.time(self.k)
+        for set_, sources in self._setters.get(name, ()):
+            set_(t, [values[src][i] for src, i in sources])
 
     def initialize(self) -> None:
         """Instantiate, set start values, initialize, and make the first transfer."""
@@ -404,6 +456,12 @@ class Execution:
             slave.call("setupExperiment", t0, startTime=t0)
             slave.call("enterInitializationMode", t0)
             slave.set({**sim.initial_values, **self.start_values.get(sim.name, {})}, t0)
+        self._getters = {n: self.slaves[n].getter(refs) for n, refs in self._out_refs.items()}
+        self._setters = {
+            target: [(self.slaves[target].setter(t, vrs), sources) for t, vrs, sources in feeds]
+            for target, feeds in self._feeds.items()
+        }
+        self._steppers = {n: slave.stepper() for n, slave in self.slaves.items()}
         for name in self.order:
             self.slaves[name].call("exitInitializationMode", t0)
         for name in self.order:
@@ -434,23 +492,13 @@ class Execution:
         if self.algorithm == "gauss-seidel":
             for name in due:
                 self._feed(name)
-                self.slaves[name].call(
-                    "doStep",
-                    self.time(k),
-                    currentCommunicationPoint=self.time(k),
-                    communicationStepSize=self.ratio[name] * h,
-                )
+                self._steppers[name](self.time(k), self.ratio[name] * h)
                 self._outputs(name)
         else:
             for name in due:
                 self._feed(name)
             for name in due:
-                self.slaves[name].call(
-                    "doStep",
-                    self.time(k),
-                    currentCommunicationPoint=self.time(k),
-                    communicationStepSize=self.ratio[name] * h,
-                )
+                self._steppers[name](self.time(k), self.ratio[name] * h)
             for name in due:
                 self._outputs(name)
         self.k += 1
