@@ -7,6 +7,7 @@ A user mistake prints one message listing every problem, never a traceback.
 from __future__ import annotations
 
 import argparse
+import atexit
 import logging
 import os
 import subprocess
@@ -294,5 +295,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The console script (and ``python -m orchestrator``): :func:`main`, then exit.
+
+    When pythonfmu FMUs ran in this process, the exit skips the interpreter's finalization
+    (after flushing the standard streams and running the atexit handlers): measured on this
+    machine, about 1 in 300 such processes aborted there with glibc's "corrupted double-linked
+    list" *after* the run had completed and written everything (run.json "completed", every step
+    recorded) — pythonfmu's teardown, like the two pythonfmu bugs the FMUs work around.
+    """
+    try:
+        code = main()
+    except BrokenPipeError:  # `vereniki-cosim list | head`: the reader left, not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 0
+    if "pythonfmu" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        atexit._run_exitfuncs()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
