@@ -299,10 +299,11 @@ def entry() -> None:
     """The console script (and ``python -m orchestrator``): :func:`main`, then exit.
 
     When pythonfmu FMUs ran in this process, the exit skips the interpreter's finalization
-    (after flushing the standard streams and running the atexit handlers): measured on this
-    machine, about 1 in 300 such processes aborted there with glibc's "corrupted double-linked
-    list" *after* the run had completed and written everything (run.json "completed", every step
-    recorded) — pythonfmu's teardown, like the two pythonfmu bugs the FMUs work around.
+    (after flushing the standard streams and running the atexit handlers): on this machine such
+    processes aborted there, rarely (twice in one run of the test suite's hundreds, once before),
+    with glibc's "corrupted double-linked list" *after* the run had completed and written
+    everything (run.json "completed", every step recorded): pythonfmu's teardown, like the two
+    pythonfmu bugs the FMUs work around.
     """
     try:
         code = main()
