@@ -132,28 +132,14 @@ def _ecos(export: Path, duration: float, step: float) -> tuple[float, float]:
 
 
 def _floor(scenario_name: str, duration: float) -> tuple[float, float]:
-    from fmus.numerics import allocation, backstepping, plant  # noqa: PLC0415
-    from fmus.numerics.closed_loop import simulate  # noqa: PLC0415
-    from fmus.numerics.parameters import from_flat, specs  # noqa: PLC0415
+    from fmus.numerics.closed_loop import simulate_values  # noqa: PLC0415
     from orchestrator.run import start_values  # noqa: PLC0415
     from orchestrator.scenario import load_scenario  # noqa: PLC0415
 
     scenario = load_scenario(scenario_name, overrides={"duration": duration})
     values = start_values(scenario)
-
-    def params(cls: Any, instance: str) -> Any:
-        names = {s.name for s in specs(cls)}
-        return from_flat(cls, {k: v for k, v in values.get(instance, {}).items() if k in names})
-
     start = time.perf_counter()
-    result = simulate(
-        params(plant.PlantParams, "plant"),
-        params(backstepping.ControllerParams, "controller"),
-        params(allocation.AllocatorParams, "allocator"),
-        duration,
-        scenario.step,
-        scenario.target,
-    )
+    result = simulate_values(values, duration, scenario.step, scenario.target)
     return float(result.pose[-1, 0]), time.perf_counter() - start
 
 

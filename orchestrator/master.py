@@ -226,14 +226,6 @@ class Slave:
                 convert = {"Real": float, "Integer": int, "Boolean": bool}[t]
                 self.call(f"set{t}", time, list(vrs), [convert(x) for x in vals])
 
-    def get(self, refs: dict[str, list[int]], time: float) -> list[Any]:
-        """Values of grouped references, Real then Integer then Boolean."""
-        values: list[Any] = []
-        for t in _TYPES:
-            if refs[t]:
-                values += self.call(f"get{t}", time, refs[t])
-        return values
-
     # Prepared calls for the run's every step: the value-reference and value buffers are made
     # once and the FMU's C functions called directly (fmpy's per-call wrapper, its argument
     # logging hook and its array allocations skipped); statuses are checked as in call().
@@ -374,8 +366,10 @@ class Execution:
         ordered = [n for t in _TYPES for n in names if slave.variables[n].type == t]
         where = [ordered.index(n) for n in names]
 
+        get = slave.getter(refs)
+
         def read() -> list[Any]:
-            values = slave.get(refs, self.time(self.k))
+            values = get(self.time(self.k))
             return [values[i] for i in where]
 
         return read

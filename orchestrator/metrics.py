@@ -127,6 +127,7 @@ def columns_read() -> tuple[str, ...]:
         TUL_LIMIT_COLUMN,
     )
 
+
 REASON_NO_ENTRY = "no permanent entry"
 REASON_OSCILLATION = "oscillation about the boundary"
 REASON_LEFT = "left 2·d_init"

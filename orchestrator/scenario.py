@@ -407,22 +407,17 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
 
 
 def _windows(
-    entries: Any, duration: float | None, problems: list[tuple[str, str]]
+    entries: list[dict[str, Any]], duration: float | None, problems: list[tuple[str, str]]
 ) -> tuple[tuple[str, float, float], ...]:
-    """The ``[[windows]]``: a name, a start and an optional end (default: the run's end).
+    """The ``[[windows]]`` (tables, as :func:`_shapes` left them): a name, a start and an
+    optional end (default: the run's end).
 
     A window past the end of a run (shortened by ``--duration``) is skipped, or cut at the end,
     with a warning.
     """
-    if not isinstance(entries, list):
-        problems.append(("windows", "must be an array of tables [[windows]]"))
-        return ()
     windows = []
     for i, w in enumerate(entries):
         key = f"windows[{i}]"
-        if not isinstance(w, dict):
-            problems.append((key, "must be a table with name, start and optionally end"))
-            continue
         problems += _unknown(w, _WINDOW, f"{key}.")
         name: Any = w.get("name")
         start: Any = w.get("start")

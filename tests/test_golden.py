@@ -10,9 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.numerics import allocation, backstepping, plant
-from fmus.numerics.closed_loop import simulate
-from fmus.numerics.parameters import ParamSet, from_flat, specs
+from fmus.numerics.closed_loop import simulate_values
 from orchestrator.run import start_values
 from orchestrator.scenario import load_scenario
 
@@ -29,19 +27,8 @@ def _built(fmu_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 def test_closed_loop_is_unchanged_within_1e_12(name: str) -> None:
     golden = GOLDEN["scenarios"][name]
     scenario = load_scenario(name, overrides={"duration": golden["duration"]})
-    values = start_values(scenario)
-
-    def params(cls: type[ParamSet], instance: str) -> ParamSet:
-        names = {s.name for s in specs(cls)}
-        return from_flat(cls, {k: v for k, v in values.get(instance, {}).items() if k in names})
-
-    result = simulate(
-        params(plant.PlantParams, "plant"),  # type: ignore[arg-type]
-        params(backstepping.ControllerParams, "controller"),  # type: ignore[arg-type]
-        params(allocation.AllocatorParams, "allocator"),  # type: ignore[arg-type]
-        golden["duration"],
-        scenario.step,
-        scenario.target,
+    result = simulate_values(
+        start_values(scenario), golden["duration"], scenario.step, scenario.target
     )
     rows = golden["rows"]
     for field in ("pose", "velocity", "thrust", "energy", "tau_cmd"):

@@ -10,14 +10,17 @@ of what a co-simulation of these models can cost.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import allocation, backstepping, plant
+from .parameters import ParamSet, from_flat, specs
 
-__all__ = ["LoopResult", "simulate"]
+__all__ = ["LoopResult", "simulate", "simulate_values"]
 
 
 @dataclass(frozen=True)
@@ -113,3 +116,28 @@ def simulate(
     columns = {name: (value[:, 0] if name == "tul_p" else value) for name, value in rec.items()}
     times = np.arange(n + 1, dtype=np.float64) * step
     return LoopResult(t=times, gnss_ok=gnss, **columns)
+
+
+def simulate_values(
+    values: Mapping[str, Mapping[str, Any]],
+    duration: float,
+    step: float = 0.05,
+    reference: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> LoopResult:
+    """:func:`simulate` from the values an FMU host would set, per instance (``plant``,
+    ``controller``, ``allocator``: ``{"mass": …, "gains_a.k": …}``); names that are not
+    parameters of that instance (inputs such as ``reference.x``) are left out."""
+
+    def params(cls: type[ParamSet], instance: str) -> Any:
+        names = {spec.name for spec in specs(cls)}
+        given = values.get(instance, {})
+        return from_flat(cls, {k: v for k, v in given.items() if k in names})
+
+    return simulate(
+        params(plant.PlantParams, "plant"),
+        params(backstepping.ControllerParams, "controller"),
+        params(allocation.AllocatorParams, "allocator"),
+        duration,
+        step,
+        reference,
+    )
