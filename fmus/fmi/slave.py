@@ -277,13 +277,15 @@ class SuiteSlave(Fmi2Slave):
 
     def publish_vectors(self, *vectors: tuple[str, tuple[str, ...], Any]) -> None:
         """Set ``prefix.<axis>`` outputs from ``(prefix, axes, values)`` triples, as floats."""
-        out = self.values
+        update = self.values.update
         for prefix, axes, values in vectors:
             names = _VECTOR_NAMES.get((prefix, axes))
             if names is None:
                 names = _VECTOR_NAMES[prefix, axes] = tuple(f"{prefix}.{a}" for a in axes)
-            for name, value in zip(names, values, strict=True):
-                out[name] = float(value)
+            # An array's tolist() makes its Python floats in one C call (iterating it would
+            # box a numpy scalar per element); float() then leaves a float as it is.
+            tolist = getattr(values, "tolist", None)
+            update(zip(names, map(float, values if tolist is None else tolist()), strict=True))
 
     def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
         """Current values of ``names`` (inputs, typically)."""

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import InputError, Problem
-from .geometry import control_matrix, tau_from_jets
+from .geometry import control_matrix, jet_load
 from .kinematics import wrap_angle
 from .parameters import JETS, ParamSet, group, param, specs
 from .plant import PlantParams
@@ -243,6 +243,22 @@ def tul_factor(d: float, d_init: float, radius: float, a: float) -> float:
     return math.exp(min(0.0, max(d, radius) - d_init) / a)
 
 
+def _ldexp1(x: float, e: int) -> float:
+    """x·2ᵉ, exact; ±inf (silently) beyond the float range, as :func:`_ldexp`."""
+    try:
+        return math.ldexp(x, e)
+    except OverflowError:
+        return math.copysign(math.inf, x)
+
+
+def _saturate(thrust: list[float], limit: float, mode: int, exponent: int) -> list[float]:
+    true = [_ldexp1(j, exponent) for j in thrust]
+    if mode == SATURATION_SCALE and max(true) > limit:
+        top = max(thrust)
+        return [min(j * (limit / top), limit) for j in thrust]  # free of 2^exponent
+    return [min(j, limit) for j in true]
+
+
 def saturate(
     thrust: NDArray[np.float64], limit: float, mode: int, exponent: int = 0
 ) -> NDArray[np.float64]:
@@ -252,18 +268,18 @@ def saturate(
     (:data:`SATURATION_SCALE`) scales all by one factor, which keeps their ratios, hence the
     direction of τ = B·f. ``exponent`` lets a caller pass thrusts too large for a float.
     """
-    thrust = np.asarray(thrust, dtype=float)
-    true = _ldexp(thrust, exponent)
-    if mode == SATURATION_SCALE and float(np.max(true)) > limit:
-        return np.minimum(thrust * (limit / float(np.max(thrust))), limit)  # free of 2^exponent
-    return np.minimum(true, limit)
+    return np.array(_saturate(np.asarray(thrust, dtype=float).tolist(), limit, mode, exponent))
+
+
+def _parasitic(angle_cmd: list[float], angle: list[float]) -> list[float]:
+    return [max(0.0, math.cos(c - a)) for c, a in zip(angle_cmd, angle, strict=True)]
 
 
 def parasitic_factor(
     angle_cmd: NDArray[np.float64], angle: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """max(0, cos(φ_cmd − φ)) per jet: how much of a command pushes the way the jet points."""
-    return np.maximum(0.0, np.cos(np.asarray(angle_cmd) - np.asarray(angle)))
+    return np.array(_parasitic(np.asarray(angle_cmd).tolist(), np.asarray(angle).tolist()))
 
 
 # ---------------------------------------------------------------- model, state, step
@@ -276,13 +292,21 @@ class AllocatorModel:
     params: AllocatorParams
     B: NDArray[np.float64]
     inverses: tuple[NDArray[np.float64], ...]  # indexed by Σ 2^i over the available jets i
+    inverse_rows: tuple[list[list[float]], ...]  # the same, as Python floats (for step)
+    B_rows: list[list[float]]
 
     @classmethod
     def from_params(cls, params: AllocatorParams) -> AllocatorModel:
         """Derive B of (2b) and the 8 pseudo-inverses; ``params`` was validated."""
         B = control_matrix(params.d_AG, params.d_DG, params.d_DC)
         inverses = tuple(pseudo_inverse(B, _pattern(mask)) for mask in range(2 ** len(JETS)))
-        return cls(params=params, B=B, inverses=inverses)
+        return cls(
+            params=params,
+            B=B,
+            inverses=inverses,
+            inverse_rows=tuple(P.tolist() for P in inverses),
+            B_rows=B.tolist(),
+        )
 
     def inverse(self, available: NDArray[np.bool_]) -> NDArray[np.float64]:
         """B_a⁺ (6, 3) for the given availability (3,) booleans."""
@@ -351,6 +375,8 @@ _INPUT_NAMES = (
 def check_inputs(inputs: AllocatorInputs) -> None:
     """Raise :class:`InputError` naming every non-finite input (``tau_cmd.Fx``, ``pose_meas.x``)."""
     values = (inputs.tau_cmd, inputs.pose, inputs.reference, inputs.jet_angle)
+    if all(map(math.isfinite, np.concatenate(values).tolist())):  # the common case, fast
+        return
     problems = [
         Problem(f"{prefix}.{axis}", float(v), "must be finite")
         for (prefix, axes), vec in zip(_INPUT_NAMES, values, strict=True)
@@ -390,41 +416,54 @@ def step(
     """
     check_inputs(inputs)
     p = model.params
-    ok = np.array(inputs.jet_ok, dtype=bool)
-    g, e = _scaled_forces(model.inverse(ok), inputs.tau_cmd)
-    thrust, angle = thrusts_and_angles(g)  # thrusts in units of 2^-e N, angles as they are
-    keep = ~ok | (_ldexp(thrust, e) < p.min_thrust_for_angle)
-    angle_cmd = np.where(keep, _wrap(state.angle_cmd), angle)
+    ok = [bool(good) for good in inputs.jet_ok.tolist()]
+    # On Python floats (it runs at every sample): the arithmetic of allocate_forces,
+    # thrusts_and_angles, saturate and parasitic_factor, element by element.
+    tau = inputs.tau_cmd.tolist()
+    e = math.frexp(max(map(abs, tau)))[1]  # f = B_a⁺·τ = g·2ᵉ with max|τ·2⁻ᵉ| < 1: finite
+    s0, s1, s2 = (math.ldexp(t, -e) for t in tau)
+    rows = model.inverse_rows[sum(1 << i for i, good in enumerate(ok) if good)]
+    g = [r0 * s0 + r1 * s1 + r2 * s2 for r0, r1, r2 in rows]
+    last = state.angle_cmd.tolist()
+    thrust, angle_cmd = [], []  # thrusts in units of 2^-e N
+    for i, good in enumerate(ok):
+        j = math.hypot(g[2 * i], g[2 * i + 1])
+        keep = not good or _ldexp1(j, e) < p.min_thrust_for_angle
+        angle_cmd.append(wrap_angle(last[i] if keep else math.atan2(g[2 * i], g[2 * i + 1])))
+        thrust.append(j if good else 0.0)
 
-    (x, y), (x_R, y_R) = (map(float, v) for v in (inputs.pose, inputs.reference))
+    (x, y), (x_R, y_R) = inputs.pose.tolist(), inputs.reference.tolist()
     d = math.hypot(x - x_R, y - y_R)
     if not math.isfinite(d):
         raise InputError([Problem("pose_meas - reference", d, "the distance must be finite")])
     d_init = d if state.d_init is None else state.d_init
     factor = tul_factor(d, d_init, p.tul.radius, p.tul.a) if p.tul.enabled else 1.0
     limit = factor * p.thrust_max
-    thrust = saturate(np.where(ok, thrust, 0.0), limit, p.saturation, e)
+    thrust = _saturate(thrust, limit, p.saturation, e)
     if p.parasitic_reduction:
-        thrust = thrust * parasitic_factor(angle_cmd, inputs.jet_angle)
+        factors = _parasitic(angle_cmd, inputs.jet_angle.tolist())
+        thrust = [j * c for j, c in zip(thrust, factors, strict=True)]
 
-    short = int(ok.sum()) < 2
+    n_ok = sum(ok)
+    short = n_ok < 2
     warning = None
     if short and not state.warned:
         left = ", ".join(j for j, good in zip(JETS, ok, strict=True) if good) or "none"
         warning = (
-            f"only {int(ok.sum())} jet(s) available (jets left: {left}): tau_cmd is no longer"
+            f"only {n_ok} jet(s) available (jets left: {left}): tau_cmd is no longer"
             " reachable; allocating the least-squares best"
         )
+    angles = np.array(angle_cmd)
     new_state = AllocatorState(
-        d_init=d_init if latch else state.d_init, angle_cmd=angle_cmd, warned=short
+        d_init=d_init if latch else state.d_init, angle_cmd=angles, warned=short
     )
     out = AllocatorOutputs(
-        thrust_cmd=thrust,
-        angle_cmd=angle_cmd,
+        thrust_cmd=np.array(thrust),
+        angle_cmd=angles,
         p=factor,
         limit=limit,
         distance=d,
-        tau_alloc=tau_from_jets(model.B, thrust, angle_cmd),
+        tau_alloc=np.array(jet_load(model.B_rows, thrust, angle_cmd)),
         warning=warning,
     )
     return new_state, out

@@ -8,7 +8,7 @@ in {I} from the x axis [rad]. Every random draw takes the ``numpy.random.Generat
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,8 @@ __all__ = [
     "harris_spectrum",
     "wind_load",
 ]
+
+_MEMO_SIZE = 4
 
 
 def harris_spectrum(
@@ -46,6 +48,9 @@ class GustField:
     omega: NDArray[np.float64]
     amplitude: NDArray[np.float64]
     phase: NDArray[np.float64]
+    # V_g of the last few times asked: an RK4 step asks for t + h/2 twice, and its end time
+    # again for the outputs and the next step (a pure function of t: the memo changes nothing).
+    _memo: dict[float, float] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def draw(
@@ -71,7 +76,13 @@ class GustField:
 
     def __call__(self, t: float) -> float:
         """V_g(t) [m/s]."""
-        return float(self.amplitude @ np.cos(self.omega * t + self.phase))
+        memo = self._memo
+        value = memo.get(t)
+        if value is None:
+            if len(memo) >= _MEMO_SIZE:
+                memo.clear()
+            value = memo[t] = float(self.amplitude @ np.cos(self.omega * t + self.phase))
+        return value
 
 
 def wind_load(
