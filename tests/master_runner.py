@@ -21,8 +21,14 @@ from orchestrator.system import read_osp_system
 def main(config_path: str, out_path: str) -> None:
     config = json.loads(Path(config_path).read_text())
     system = read_osp_system(config["system"], tuple(Path(d) for d in config.get("fmu_dirs", [])))
-    execution = Execution(system, config["step"], config.get("algorithm", "gauss-seidel"),
-                          config.get("order"), config.get("start_values"), config.get("steps"))
+    execution = Execution(
+        system,
+        config["step"],
+        config.get("algorithm", "gauss-seidel"),
+        config.get("order"),
+        config.get("start_values"),
+        config.get("steps"),
+    )
     for t, inst, var, value in config.get("events", []):
         execution.add_event(Event(t, inst, var, value))
     rows: list[list[float]] = []
@@ -46,8 +52,14 @@ def main(config_path: str, out_path: str) -> None:
     try:
         execution.run(config["duration"])
     except SimulationError as err:
-        error = {"message": str(err), "instance": err.instance, "time": err.time,
-                 "function": err.function, "status": err.status, "log": err.log}
+        error = {
+            "message": str(err),
+            "instance": err.instance,
+            "time": err.time,
+            "function": err.function,
+            "status": err.status,
+            "log": err.log,
+        }
     Path(out_path).write_text(json.dumps({"rows": rows, "watched": watched_rows, "error": error}))
 
 

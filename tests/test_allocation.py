@@ -429,3 +429,42 @@ def test_any_tau_is_reproduced_by_two_or_three_jets(
     f = al.allocate_forces(MODEL.inverse(np.array(pattern)), t)
     # Relative round-off, plus an absolute floor where f falls to subnormal numbers (τ < 1e-300).
     assert np.linalg.norm(B @ f - t) <= _residual_bound(pattern, t) + 1e-300
+
+
+# ---------------------------------------------------------------- the step against the array form
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    tau=st.tuples(*[st.floats(-1e6, 1e6)] * 3),
+    pattern=st.sampled_from(PATTERNS),
+    saturation=st.sampled_from([al.SATURATION_CLIP, al.SATURATION_SCALE]),
+    parasitic=st.booleans(),
+    jet_angle=st.tuples(*[st.floats(-math.pi, math.pi)] * 3),
+)
+def test_step_on_floats_equals_the_array_functions(
+    tau: tuple[float, float, float],
+    pattern: tuple[bool, ...],
+    saturation: int,
+    parasitic: bool,
+    jet_angle: tuple[float, float, float],
+) -> None:
+    # step() runs on Python floats for speed (issue #9); the public array functions are the
+    # reference it must agree with to round-off: B_a⁺τ, then (3), then the saturation.
+    model = _model(saturation=saturation, parasitic_reduction=parasitic)
+    ok = np.array(pattern)
+    inputs = al.AllocatorInputs.of(tau, (30.0, -4.0), (0.0, 0.0), pattern, jet_angle)
+    state = al.initial_state(model, np.array(jet_angle))
+    _, out = al.step(model, state, inputs)
+
+    thrust, angle = al.thrusts_and_angles(al.allocate_forces(model.inverse(ok), np.array(tau)))
+    keep = ~ok | (thrust < model.params.min_thrust_for_angle)
+    angle_cmd = np.where(keep, state.angle_cmd, angle)
+    expected = al.saturate(np.where(ok, thrust, 0.0), out.limit, saturation)
+    if parasitic:
+        expected = expected * al.parasitic_factor(angle_cmd, np.array(jet_angle))
+    np.testing.assert_allclose(out.thrust_cmd, expected, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(out.angle_cmd, angle_cmd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        out.tau_alloc, B @ jet_forces(out.thrust_cmd, out.angle_cmd), rtol=1e-12, atol=1e-9
+    )

@@ -350,7 +350,6 @@ def test_inputs_that_overflow_the_law_are_refused_not_published_as_inf(variant: 
     assert out.finite()
 
 
-
 def test_a_reference_rate_that_overflows_is_refused_not_raised() -> None:
     """Found by the wrapper fuzz: z_r² of a 1e300 rad/s reference rate overflows a float."""
     model = _model(variant=1, observer=0)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar, TypeVar
 
@@ -36,7 +36,7 @@ from .hydrodynamics import (
     morison_drag,
     morison_drag_jacobian,
 )
-from .kinematics import rotation, wrap_angle
+from .kinematics import wrap_angle
 from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
 from .parameters import ParamSet, group, param
 from .plant import PlantParams
@@ -218,15 +218,44 @@ def law(
     and N_des = −h_z − m̂33((c_ψ + c_r) r_e + (λ_ψ + c_r c_ψ)ψ_e). Along the model
     ν̇ = M̂⁻¹(h + τ_c + b), ρ̇ = ν_e + d + r(ρ₂, −ρ₁), ḋ = r_e R(−ψ_e) J ν_R.
     """
+    *vectors, lyapunov = _law(
+        model,
+        eta.tolist(),
+        nu.tolist(),
+        tau_c.tolist(),
+        eta_r.tolist(),
+        nu_r.tolist(),
+        None if bias_b is None else bias_b.tolist(),
+    )
+    return LawTerms(*map(np.array, vectors), lyapunov_pose=lyapunov)
+
+
+_Terms = tuple[
+    list[float], list[float], list[float], list[float], list[float], list[float], list[float],
+    list[float], float,
+]  # fmt: skip
+
+
+def _law(
+    model: ControllerModel,
+    eta: list[float],
+    nu: list[float],
+    tau_c: list[float],
+    eta_r: list[float],
+    nu_r: list[float],
+    bias_b: list[float] | None,
+) -> _Terms:
+    """:func:`law` on Python floats (it runs at every sample): the fields of :class:`LawTerms`,
+    in their order, as lists, then the Lyapunov function."""
     p = model.params
     g = p.gains
     s_gain = g.k + g.k1
     c_u, c_v = g.c_u, g.c_v
     m11, m33 = model.m11, model.m33
-    x, y, psi = eta.tolist()
-    u, v, r = nu.tolist()
-    x_r, y_r, psi_r = eta_r.tolist()
-    u_r, v_r, r_r = nu_r.tolist()
+    x, y, psi = eta
+    u, v, r = nu
+    x_r, y_r, psi_r = eta_r
+    u_r, v_r, r_r = nu_r
     # On Python floats: the law runs at every sample. Vector notation of the docstring:
     psi_e = wrap_angle(psi - psi_r)
     e_x, e_y = x - x_r, y - y_r
@@ -245,8 +274,8 @@ def law(
         coriolis_rows = ((0.0, m11 * r, m11 * v), (-m11 * r, 0.0, -m11 * u))
         for row, add in zip(jac, coriolis_rows, strict=False):  # its third row is 0
             row[:] = [a + b for a, b in zip(row, add, strict=True)]
-    t0, t1, t2 = tau_c.tolist()
-    b0, b1, b2 = (0.0, 0.0, 0.0) if bias_b is None else bias_b.tolist()
+    t0, t1, t2 = tau_c
+    b0, b1, b2 = (0.0, 0.0, 0.0) if bias_b is None else bias_b
     if bias_b is None:
         load = (h0 + t0, h1 + t1, h2 + t2)
     else:
@@ -278,18 +307,16 @@ def law(
         + g.lambda_psi * psi_e**2
         + z_r * z_r  # not **: a Python float's ** raises OverflowError, * gives inf
     )
-    return LawTerms(
-        error=np.array([e_x, e_y, psi_e]),
-        rho=np.array([rho0, rho1]),
-        z=np.array([z_u, z_v, z_r]),
-        tau_des=np.array(tau_des),
-        tau_des_dot=np.array(tau_des_dot),
-        zeta=np.array([z_u / m11, z_v / m11, z_r / m33]),
-        zeta_dot=np.array(
-            [(nd0 + s_gain * rd0) / m11, (nd1 + s_gain * rd1) / m11, (nd2 + g.c_psi * re) / m33]
-        ),
-        nu_dot=np.array([nd0, nd1, nd2]),
-        lyapunov_pose=lyap,
+    return (
+        [e_x, e_y, psi_e],
+        [rho0, rho1],
+        [z_u, z_v, z_r],
+        tau_des,
+        tau_des_dot,
+        [z_u / m11, z_v / m11, z_r / m33],
+        [(nd0 + s_gain * rd0) / m11, (nd1 + s_gain * rd1) / m11, (nd2 + g.c_psi * re) / m33],
+        [nd0, nd1, nd2],
+        lyap,
     )
 
 
@@ -399,20 +426,26 @@ def guarded(step: Step[ModelT, StateT]) -> Step[ModelT, StateT]:
 
 @dataclass(frozen=True)
 class Filter:
-    """Filtered derivative s/(T s + 1), backward Euler: y_k = (T y_{k−1} + Δu)/(T + Δt)."""
+    """Filtered derivative s/(T s + 1), backward Euler: y_k = (T y_{k−1} + Δu)/(T + Δt).
 
-    u: NDArray[np.float64]
-    y: NDArray[np.float64]
+    Per axis, on Python floats.
+    """
+
+    u: tuple[float, ...]
+    y: tuple[float, ...]
 
     @classmethod
-    def start(cls, u: NDArray[np.float64]) -> Filter:
+    def start(cls, u: list[float]) -> Filter:
         """A filter resting at input ``u`` (derivative 0: no start-up kick)."""
-        return cls(u=u.copy(), y=np.zeros_like(u))
+        return cls(u=tuple(u), y=(0.0,) * len(u))
 
-    def update(self, u: NDArray[np.float64], time_constant: float, dt: float) -> Filter:
+    def update(self, u: list[float], time_constant: float, dt: float) -> Filter:
         """The filter after input ``u`` a time ``dt`` after the previous one."""
-        y = (time_constant * self.y + (u - self.u)) / (time_constant + dt)
-        return Filter(u=u.copy(), y=y)
+        y = tuple(
+            (time_constant * y + (a - b)) / (time_constant + dt)
+            for y, a, b in zip(self.y, u, self.u, strict=True)
+        )
+        return Filter(u=tuple(u), y=y)
 
 
 @dataclass(frozen=True)
@@ -469,39 +502,63 @@ def control_step(
     """
     p = model.params
     state, est = _estimate(model, state, inputs, dt)
+    # On Python floats, per axis (F_x, F_y, N_z), in the order of the vector formulas.
+    e = est.tolist()
     bias_b = None
-    if p.observer and p.bias_feedforward:
-        rot = rotation(est[2])
-        bias_b = np.array([*(rot.T @ est[6:8]), est[8]])
-    terms = law(
+    if p.observer and p.bias_feedforward:  # R(ψ)ᵀ (b_x, b_y), b_n
+        c, s = math.cos(e[2]), math.sin(e[2])
+        bias_b = [c * e[6] + s * e[7], -s * e[6] + c * e[7], e[8]]
+    tau_c = inputs.tau_c.tolist()
+    error, _, _, tau_des, tau_des_dot, zeta, zeta_dot, _, lyap_pose = _law(
         model,
-        est[:3],
-        est[3:6],
-        inputs.tau_c,
-        inputs.reference_pose,
-        inputs.reference_velocity,
+        e[:3],
+        e[3:6],
+        tau_c,
+        inputs.reference_pose.tolist(),
+        inputs.reference_velocity.tolist(),
         bias_b,
     )
-    z_f = inputs.tau_c - terms.tau_des
     g = p.gains
-    c_f = np.array([g.c_Fx, g.c_Fy, g.c_Nz])
+    c_f = (g.c_Fx, g.c_Fy, g.c_Nz)
+    z_f = [a - b for a, b in zip(tau_c, tau_des, strict=True)]
+    p_des = _minus_gain(tau_des_dot, zeta, c_f, z_f)  # τ̇_des − ζ − c_F·z_F
     if isinstance(g, GainsA):
-        tau_cmd = inputs.tau_c + g.tau1 * (terms.tau_des_dot - terms.zeta - c_f * z_f)
-        lyap = terms.lyapunov_pose + 0.5 * float(z_f @ z_f)
-        return replace(state, started=True), ControllerOutputs(tau_cmd, terms.error, lyap, est)
+        tau_cmd = [a + g.tau1 * b for a, b in zip(tau_c, p_des, strict=True)]
+        lyap = lyap_pose + 0.5 * _square(z_f)
+        return replace(state, started=True), _outputs(tau_cmd, error, lyap, est)
     t_d = p.derivative_filter_time
     if state.force_rate is None or state.tau_des_rate is None:
-        force_rate, tau_des_rate = Filter.start(inputs.tau_c), Filter.start(terms.tau_des_dot)
+        force_rate, tau_des_rate = Filter.start(tau_c), Filter.start(tau_des_dot)
     else:
-        force_rate = state.force_rate.update(inputs.tau_c, t_d, dt)
-        tau_des_rate = state.tau_des_rate.update(terms.tau_des_dot, t_d, dt)
+        force_rate = state.force_rate.update(tau_c, t_d, dt)
+        tau_des_rate = state.tau_des_rate.update(tau_des_dot, t_d, dt)
     rate = force_rate.y
-    p_des = terms.tau_des_dot - terms.zeta - c_f * z_f
-    z_p = rate - p_des
-    z_f_dot = rate - terms.tau_des_dot
-    p_des_dot = tau_des_rate.y - terms.zeta_dot - c_f * z_f_dot
-    c_p = np.array([g.c_px, g.c_py, g.c_pz])
-    tau_cmd = inputs.tau_c + rate + g.tau2 * (p_des_dot - z_f - c_p * z_p)
-    lyap = terms.lyapunov_pose + 0.5 * float(z_f @ z_f + z_p @ z_p)
+    z_p = [a - b for a, b in zip(rate, p_des, strict=True)]
+    z_f_dot = [a - b for a, b in zip(rate, tau_des_dot, strict=True)]
+    p_des_dot = _minus_gain(tau_des_rate.y, zeta_dot, c_f, z_f_dot)
+    c_p = (g.c_px, g.c_py, g.c_pz)
+    tau_cmd = [
+        a + b + g.tau2 * (c - z - k * w)  # τ_c + p + τ2 (ṗ_des − z_F − c_p·z_p)
+        for a, b, c, z, k, w in zip(tau_c, rate, p_des_dot, z_f, c_p, z_p, strict=True)
+    ]
+    lyap = lyap_pose + 0.5 * (_square(z_f) + _square(z_p))
     new_state = replace(state, started=True, force_rate=force_rate, tau_des_rate=tau_des_rate)
-    return new_state, ControllerOutputs(tau_cmd, terms.error, lyap, est)
+    return new_state, _outputs(tau_cmd, error, lyap, est)
+
+
+def _minus_gain(
+    a: Sequence[float], b: Sequence[float], gain: Sequence[float], z: Sequence[float]
+) -> list[float]:
+    """a − b − gain·z, per axis."""
+    return [ai - bi - k * zi for ai, bi, k, zi in zip(a, b, gain, z, strict=True)]
+
+
+def _square(z: list[float]) -> float:
+    """zᵀz of a 3-vector, in order."""
+    return z[0] * z[0] + z[1] * z[1] + z[2] * z[2]
+
+
+def _outputs(
+    tau_cmd: list[float], error: list[float], lyapunov: float, estimate: NDArray[np.float64]
+) -> ControllerOutputs:
+    return ControllerOutputs(np.array(tau_cmd), np.array(error), lyapunov, estimate)

@@ -161,12 +161,15 @@ class WaveMotionModel:
 
     def derivative(self, xi: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
         """ξ̇ for the stacked state (ξ₁ᵃ, ξ₂ᵃ, ξ₁ʸ, ξ₂ʸ) and held noise ``w`` (2,)."""
+        return np.array(self.derivative1(np.asarray(xi).tolist(), np.asarray(w).tolist()))
+
+    def derivative1(self, xi: list[float], w: list[float]) -> list[float]:
+        """:meth:`derivative` on Python floats."""
         om2, c = self.omega0**2, 2.0 * self.damping * self.omega0
-        return np.array(
-            [
-                xi[1],
-                -om2 * xi[0] - c * xi[1] + self.gain[0] * w[0],
-                xi[3],
-                -om2 * xi[2] - c * xi[3] + self.gain[1] * w[1],
-            ]
-        )
+        g0, g1 = self.gain.tolist()
+        return [
+            xi[1],
+            -om2 * xi[0] - c * xi[1] + g0 * w[0],
+            xi[3],
+            -om2 * xi[2] - c * xi[3] + g1 * w[1],
+        ]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import operator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,8 +51,11 @@ def jet_load(
     B_rows: list[list[float]], thrust: list[float], angle: list[float]
 ) -> tuple[float, float, float]:
     """:func:`tau_from_jets` on Python floats (``B_rows`` = ``B.tolist()``)."""
-    f = []
-    for j, phi in zip(thrust, angle, strict=True):
-        f += [j * math.sin(phi), j * math.cos(phi)]
-    fx, fy, n = (sum(map(operator.mul, row, f)) for row in B_rows)  # in order, as B @ f
+    (j0, j1, j2), (p0, p1, p2) = thrust, angle
+    f0, f1, f2 = j0 * math.sin(p0), j0 * math.cos(p0), j1 * math.sin(p1)
+    f3, f4, f5 = j1 * math.cos(p1), j2 * math.sin(p2), j2 * math.cos(p2)
+    fx, fy, n = (  # each row in order, as B @ f
+        b0 * f0 + b1 * f1 + b2 * f2 + b3 * f3 + b4 * f4 + b5 * f5
+        for b0, b1, b2, b3, b4, b5 in B_rows
+    )
     return fx, fy, n

@@ -99,7 +99,7 @@ def drag_jacobian_rows(
     k_d: float, positions: list[list[float]], u: float, v: float, r: float, u_c: float, v_c: float
 ) -> list[list[float]]:
     """:func:`morison_drag_jacobian` on Python floats, as rows."""
-    rows = [[0.0] * 3 for _ in range(3)]
+    j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
     for xi, yi in positions:
         rel_x, rel_y = u - r * yi - u_c, v + r * xi - v_c
         speed = math.hypot(rel_x, rel_y)
@@ -109,13 +109,11 @@ def drag_jacobian_rows(
         a = -k_d * (speed + rel_x * rel_x / speed)
         b = -k_d * (rel_x * rel_y / speed)
         c = -k_d * (speed + rel_y * rel_y / speed)
-        row0 = (a, b, -yi * a + xi * b)
-        row1 = (b, c, -yi * b + xi * c)
-        row2 = tuple(-yi * f0 + xi * f1 for f0, f1 in zip(row0, row1, strict=True))
-        for acc, row in zip(rows, (row0, row1, row2), strict=True):
-            for j in range(3):
-                acc[j] += row[j]
-    return rows
+        a2, b2 = -yi * a + xi * b, -yi * b + xi * c  # the third entries of rows 0 and 1
+        j00, j01, j02 = j00 + a, j01 + b, j02 + a2
+        j10, j11, j12 = j10 + b, j11 + c, j12 + b2
+        j20, j21, j22 = j20 + a2, j21 + b2, j22 + (-yi * a2 + xi * b2)
+    return [[j00, j01, j02], [j10, j11, j12], [j20, j21, j22]]
 
 
 def coriolis_jacobian(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:

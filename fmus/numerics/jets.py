@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["angle_rate", "angle_rate1", "thrust_rate", "thrust_rate1", "wrap_array"]
+__all__ = ["angle_rate", "angle_rate1", "thrust_rate", "thrust_rate1", "wrap1", "wrap_array"]
 
 
 def wrap_array(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -15,6 +15,14 @@ def wrap_array(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
     # np.mod rounds a tiny negative π − angle up to 2π: that lands on −π, which is excluded.
     return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
+
+
+def wrap1(angle: float) -> float:
+    """:func:`wrap_array` of one angle, on Python floats (``%`` is ``np.mod``: floor division)."""
+    wrapped = math.pi - (math.pi - angle) % (2.0 * math.pi)
+    if wrapped <= -math.pi:  # as wrap_array: −π is excluded
+        wrapped += 2.0 * math.pi
+    return wrapped
 
 
 def thrust_rate(
@@ -39,8 +47,5 @@ def angle_rate(
 
 
 def angle_rate1(angle: float, command: float, tau: float, rate_max: float) -> float:
-    """:func:`angle_rate` of one jet, on Python floats (``%`` is ``np.mod``: floor division)."""
-    wrapped = math.pi - (math.pi - (command - angle)) % (2.0 * math.pi)
-    if wrapped <= -math.pi:  # as wrap_array: −π is excluded
-        wrapped += 2.0 * math.pi
-    return min(max(wrapped / tau, -rate_max), rate_max)
+    """:func:`angle_rate` of one jet, on Python floats."""
+    return min(max(wrap1(command - angle) / tau, -rate_max), rate_max)

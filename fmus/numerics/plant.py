@@ -26,7 +26,7 @@ from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_loa
 from .errors import InputError, Problem
 from .geometry import column_positions, control_matrix, jet_load, tau_from_jets
 from .hydrodynamics import drag_load, mass_diagonal
-from .jets import angle_rate1, thrust_rate1, wrap_array
+from .jets import angle_rate1, thrust_rate1, wrap1, wrap_array
 from .kinematics import wrap_angle
 from .parameters import JETS, ParamSet, group, param, per_jet
 from .sensors import draw_noise
@@ -253,6 +253,7 @@ class PlantModel:
     B: NDArray[np.float64]
     waves: WaveMotionModel
     fail_time: NDArray[np.float64]
+    fail_times: list[float]  # fail_time.tolist()
     position_rows: list[list[float]]  # positions.tolist(), for the derivative
     B_rows: list[list[float]]  # B.tolist()
     nozzle_factor: float  # √(2ρA_n) of the propulsion energy
@@ -275,6 +276,7 @@ class PlantModel:
             B=B,
             waves=waves,
             fail_time=np.array(params.jet_fail_time),
+            fail_times=[float(tf) for tf in params.jet_fail_time],
             position_rows=positions.tolist(),
             B_rows=B.tolist(),
             nozzle_factor=math.sqrt(2.0 * params.water_density * params.nozzle_area),
@@ -282,7 +284,11 @@ class PlantModel:
 
     def jets_failed(self, t: float) -> NDArray[np.bool_]:
         """Which jets have failed by time ``t``."""
-        return (self.fail_time >= 0.0) & (t >= self.fail_time - _EPS_T)
+        return np.array(self.jets_failed1(t))
+
+    def jets_failed1(self, t: float) -> list[bool]:
+        """:meth:`jets_failed` as Python booleans."""
+        return [tf >= 0.0 and t >= tf - _EPS_T for tf in self.fail_times]
 
     def gnss_lost(self, t: float) -> bool:
         """Whether ``t`` lies in the GNSS dropout [start, start + duration)."""
@@ -368,23 +374,23 @@ def _env_load(
 def _derivative(
     model: PlantModel,
     t: float,
-    x: NDArray[np.float64],
+    x: list[float],
     thrust_cmd: list[float],
     angle_cmd: list[float],
     env: tuple[float, float],
     gusts: GustField,
-    wave_noise: NDArray[np.float64],
-) -> NDArray[np.float64]:
+    wave_noise: list[float],
+) -> list[float]:
     """ẋ at time t under constant commands: kinematics, the loads on G (Morison drag relative to
     the current, wind, wave drift, jets, Coriolis), the jets' responses and the energy rates.
 
     On Python floats (the RK4 calls it four times a macro step): the same formulas as
     :func:`morison_drag`, :func:`wind_load`, :func:`tau_from_jets` and the jet rates, through
-    their scalar forms.
+    their scalar forms. ``x`` and the result are the state vector as a list.
     """
     p = model.params
-    _, _, psi, u, v, r, *rest = x[:12].tolist()
-    thrust, angle = rest[0:3], rest[3:6]
+    _, _, psi, u, v, r = x[:6]
+    thrust, angle = x[6:9], x[9:12]
     c, s = math.cos(psi), math.sin(psi)
     ang_c = p.current.direction - psi
     u_c, v_c = env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)
@@ -416,8 +422,8 @@ def _derivative(
         (_pow15(jp[0]) + _pow15(jp[1]) + _pow15(jp[2])) / model.nozzle_factor,
     ]
     if p.waves.first_order:
-        return np.array([*dx, *model.waves.derivative(x[_XI], wave_noise)])
-    return np.array([*dx, 0.0, 0.0, 0.0, 0.0])
+        return dx + model.waves.derivative1(x[15:19], wave_noise)
+    return [*dx, 0.0, 0.0, 0.0, 0.0]
 
 
 def _rk4(
@@ -425,25 +431,37 @@ def _rk4(
     state: PlantState,
     t0: float,
     t1: float,
-    thrust_cmd: NDArray[np.float64],
-    angle_cmd: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Integrate ``state.x`` over [t0, t1] with equal RK4 steps no longer than ``max_step``."""
+    thrust_cmd: list[float],
+    angle_cmd: list[float],
+) -> list[float]:
+    """Integrate ``state.x`` over [t0, t1] with equal RK4 steps no longer than ``max_step``.
+
+    On Python floats, element by element in the order numpy evaluates the vector formulas.
+    """
     n = max(1, math.ceil((t1 - t0) / model.params.max_step - 1e-9))
     h = (t1 - t0) / n
+    half, sixth = h / 2, h / 6.0
     env = (state.current_speed, state.drift_force)
-    failed = model.jets_failed(t0)
-    cmd = np.where(failed, 0.0, thrust_cmd).tolist()
-    x = state.x
-    args = (cmd, angle_cmd.tolist(), env, state.gusts, state.wave_noise)
+    failed = model.jets_failed1(t0)
+    cmd = [0.0 if off else c for off, c in zip(failed, thrust_cmd, strict=True)]
+    x = state.x.tolist()
+    args = (cmd, angle_cmd, env, state.gusts, state.wave_noise.tolist())
     for i in range(n):
         t = t0 + i * h
         k1 = _derivative(model, t, x, *args)
-        k2 = _derivative(model, t + h / 2, x + (h / 2) * k1, *args)
-        k3 = _derivative(model, t + h / 2, x + (h / 2) * k2, *args)
-        k4 = _derivative(model, t + h, x + h * k3, *args)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        k2 = _derivative(model, t + half, _axpy(x, half, k1), *args)
+        k3 = _derivative(model, t + half, _axpy(x, half, k2), *args)
+        k4 = _derivative(model, t + h, _axpy(x, h, k3), *args)
+        x = [
+            a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
+        ]
     return x
+
+
+def _axpy(x: list[float], c: float, k: list[float]) -> list[float]:
+    """x + c·k, element by element."""
+    return [a + c * b for a, b in zip(x, k, strict=True)]
 
 
 # ---------------------------------------------------------------- events
@@ -511,7 +529,7 @@ def _next_times(model: PlantModel, state: PlantState) -> list[float]:
         state.t0 + state.k_env * p.environment_period,
         state.t0 + state.k_sensor * p.sensor_period,
     ]
-    times += [float(tf) for tf in model.fail_time if tf >= 0.0 and tf > state.t + _EPS_T]
+    times += [tf for tf in model.fail_times if tf >= 0.0 and tf > state.t + _EPS_T]
     d = p.gnss_dropout
     if d.duration > 0.0:
         times += [te for te in (d.start, d.start + d.duration) if te > state.t + _EPS_T]
@@ -599,18 +617,19 @@ def step(
     ValueError
         If ``t_end`` is before ``state.t``.
     """
-    check_commands(thrust_cmd, angle_cmd)
+    thrust = np.asarray(thrust_cmd, dtype=float).tolist()
+    angle = np.asarray(angle_cmd, dtype=float).tolist()
+    if not all(map(math.isfinite, thrust + angle)):
+        check_commands(thrust_cmd, angle_cmd)
     if t_end < state.t - _EPS_T:
         raise ValueError(f"t_end = {t_end} is before the state's time {state.t}")
-    thrust_cmd = np.array(thrust_cmd, dtype=float)
-    angle_cmd = np.array(angle_cmd, dtype=float)
     while state.t < t_end - _EPS_T:
         t_next = min([t_end, *(te for te in _next_times(model, state) if te > state.t + _EPS_T)])
         if abs(t_next - t_end) <= _EPS_T:
             t_next = t_end
-        x = _rk4(model, state, state.t, t_next, thrust_cmd, angle_cmd)
-        x[_PHI] = wrap_array(x[_PHI])
-        state = _process_events(model, replace(state, t=t_next, x=x), rng)
+        x = _rk4(model, state, state.t, t_next, thrust, angle)
+        x[9:12] = map(wrap1, x[9:12])  # the jet angles φ
+        state = _process_events(model, replace(state, t=t_next, x=np.array(x)), rng)
     return state
 
 

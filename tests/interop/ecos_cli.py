@@ -100,9 +100,7 @@ def ecos_cli_path() -> Path:
 def libpython_path() -> Path:
     """This interpreter's shared libpython (the one a non-Python host must preload)."""
     libdir = sysconfig.get_config_var("LIBDIR")
-    candidates = [
-        sysconfig.get_config_var(name) for name in ("INSTSONAME", "LDLIBRARY")
-    ]
+    candidates = [sysconfig.get_config_var(name) for name in ("INSTSONAME", "LDLIBRARY")]
     multiarch = sysconfig.get_config_var("MULTIARCH")
     for name in filter(None, candidates):
         for folder in filter(None, [libdir, libdir and multiarch and f"{libdir}/{multiarch}"]):
@@ -234,12 +232,20 @@ def run_ecos_cli(
     raw = out / f"{ssp.stem}.csv"
     raw.unlink(missing_ok=True)
     command = [
-        str(ecos_cli_path()), "simulate", "--path", str(ssp),
+        str(ecos_cli_path()),
+        "simulate",
+        "--path",
+        str(ssp),
         # ecos runs int((stop - start) / step) steps: 10.7 / 0.05 = 213.99999999999997 gives
         # 213. Half a step of margin makes it run exactly n_steps.
-        "--startTime", "0", "--stopTime", repr(duration + 0.5 * step),
-        "--stepSize", repr(float(step)),
-        "--logLevel", "info",
+        "--startTime",
+        "0",
+        "--stopTime",
+        repr(duration + 0.5 * step),
+        "--stepSize",
+        repr(float(step)),
+        "--logLevel",
+        "info",
     ]
     if parameter_set is not None:
         command += ["--parameterSet", parameter_set]
@@ -261,8 +267,14 @@ def run_ecos_cli(
     try:
         try:
             done = subprocess.run(
-                command, cwd=out, env=child_env, stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=timeout, check=False,
+                command,
+                cwd=out,
+                env=child_env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                timeout=timeout,
+                check=False,
             )
         except subprocess.TimeoutExpired as exc:
             output = (exc.stdout or b"").decode(errors="replace")
@@ -341,7 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     group.add_argument("--parameter-set", default="", metavar="NAME")
     group.add_argument("--no-parameter-set", action="store_true")
     run.add_argument(
-        "--no-host-env", action="store_true",
+        "--no-host-env",
+        action="store_true",
         help="run without LD_PRELOAD/PYTHONPATH (to see the failure)",
     )
     run.add_argument("--timeout", type=float, default=900.0)
@@ -355,7 +368,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.no_host_env:
             env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
         path = run_ecos_cli(
-            args.ssp, args.out_dir, args.duration, args.step, env,
+            args.ssp,
+            args.out_dir,
+            args.duration,
+            args.step,
+            env,
             record=args.record,
             parameter_set=None if args.no_parameter_set else args.parameter_set,
             timeout=args.timeout,

@@ -64,12 +64,16 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--step", type=float, default=0.05, help="macro step, s (default 0.05)")
     parser.add_argument("--duration", type=float, required=True, help="simulated time, s")
     parser.add_argument(
-        "--record", nargs="+", required=True, metavar="INSTANCE.VARIABLE",
+        "--record",
+        nargs="+",
+        required=True,
+        metavar="INSTANCE.VARIABLE",
         help="variables to record, e.g. plant.pose.x",
     )
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
-        "--parameter-set", metavar="NAME",
+        "--parameter-set",
+        metavar="NAME",
         help="SSP ParameterSet to apply (default: the SSD's first)",
     )
     group.add_argument(
@@ -79,7 +83,8 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--timeout", type=float, default=900.0, help="wall-clock limit, s (default 900)"
     )
     parser.add_argument(
-        "--log-level", default="warn",
+        "--log-level",
+        default="warn",
         choices=("trace", "debug", "info", "warn", "err", "off"),
         help="ecos's log level (default warn)",
     )

@@ -43,18 +43,24 @@ def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--step", type=float, default=0.05, help="macro step, s (default 0.05)")
     parser.add_argument("--duration", type=float, required=True, help="simulated time, s")
     parser.add_argument(
-        "--record", nargs="+", required=True, metavar="INSTANCE.VARIABLE",
+        "--record",
+        nargs="+",
+        required=True,
+        metavar="INSTANCE.VARIABLE",
         help="variables to record, e.g. plant.pose.x",
     )
     parser.add_argument(
-        "--format", choices=("auto", "osp", "ssp"), default="auto",
+        "--format",
+        choices=("auto", "osp", "ssp"),
+        default="auto",
         help="configuration format (default: from the file name)",
     )
     parser.add_argument(
         "--timeout", type=float, default=900.0, help="wall-clock limit, s (default 900)"
     )
     parser.add_argument(
-        "--log-level", default="warning",
+        "--log-level",
+        default="warning",
         choices=("trace", "debug", "info", "warning", "error", "fatal"),
         help="libcosim's console log level (default warning)",
     )

@@ -33,8 +33,12 @@ CALM: dict[str, object] = {
 """Every environment load off (the relative-wind air drag of the platform's own motion stays)."""
 
 AT_REST: dict[str, object] = {
-    "initial.x": 0.0, "initial.y": 0.0, "initial.psi": 0.0,
-    "initial.u": 0.0, "initial.v": 0.0, "initial.r": 0.0,
+    "initial.x": 0.0,
+    "initial.y": 0.0,
+    "initial.psi": 0.0,
+    "initial.u": 0.0,
+    "initial.v": 0.0,
+    "initial.r": 0.0,
 }
 """The platform at the origin, heading 0, at rest."""
 
@@ -100,8 +104,14 @@ def simulate(
             assert angle is not None
             cmd_j, cmd_a = thrust, angle
         t_next = t0 + (k + 1) * dt
-        state = step(model, state, np.asarray(cmd_j, dtype=float), np.asarray(cmd_a, dtype=float),
-                     t_next, rng)
+        state = step(
+            model,
+            state,
+            np.asarray(cmd_j, dtype=float),
+            np.asarray(cmd_a, dtype=float),
+            t_next,
+            rng,
+        )
         times.append(t_next)
         states.append(state)
         if with_outputs:
@@ -109,8 +119,9 @@ def simulate(
     return Run(model=model, times=np.array(times), outs=outs, states=states)
 
 
-def settling_time(times: NDArray[np.float64], values: NDArray[np.float64], target: float,
-                  band: float) -> float:
+def settling_time(
+    times: NDArray[np.float64], values: NDArray[np.float64], target: float, band: float
+) -> float:
     """First sampled time after which ``|values − target| <= band`` for good [s]."""
     outside = np.nonzero(np.abs(values - target) > band)[0]
     if outside.size == 0:

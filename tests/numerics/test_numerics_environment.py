@@ -36,15 +36,17 @@ def test_mean_wind_load_at_rest(psi_deg: float) -> None:
     # ½·1.224·1.0·164·49 = 4918 N (spec: "≈ 5 kN at 7 m/s"), toward 30° in {I}, and the yaw
     # moment ½ρ_a·C_N·A_w·L_w·U²·sin 2γ with γ = 30° − ψ the wind angle in {B}.
     psi = psi_deg * DEG
-    tau = _tau_env_at_t0(**{"wind.gusts": False, "waves.drift_mean": 0.0,
-                            "waves.drift_std": 0.0, "initial.psi": psi})
+    tau = _tau_env_at_t0(
+        **{"wind.gusts": False, "waves.drift_mean": 0.0, "waves.drift_std": 0.0, "initial.psi": psi}
+    )
     force = 0.5 * 1.224 * 1.0 * 164.0 * 7.0**2
     gamma = 30.0 * DEG - psi
     # Closed form evaluated in the same double precision: 1e-9 relative is round-off only.
     assert math.hypot(tau[0], tau[1]) == pytest.approx(force, rel=1e-9)
     assert force == pytest.approx(5_000.0, abs=100.0)  # 4918 N: the spec's "≈ 5 kN"
-    np.testing.assert_allclose(tau[:2], force * np.array([math.cos(gamma), math.sin(gamma)]),
-                               rtol=0.0, atol=1e-9 * force)
+    np.testing.assert_allclose(
+        tau[:2], force * np.array([math.cos(gamma), math.sin(gamma)]), rtol=0.0, atol=1e-9 * force
+    )
     N = 0.5 * 1.224 * 0.05 * 164.0 * 45.0 * 49.0 * math.sin(2 * gamma)
     assert tau[2] == pytest.approx(N, rel=1e-9, abs=1e-9)
 
@@ -53,8 +55,10 @@ def test_wind_load_is_from_the_relative_wind() -> None:
     # A platform moving with the wind (7 m/s toward 30°, heading 30°) feels no wind at all;
     # one at rest in a calm feels none either; one moving at 2 m/s in a calm feels 2 m/s of
     # head wind: ½ρ_a C_w A_w·4 = 401.5 N against its motion. Round-off only: 1e-9.
-    assert np.all(wind_load(7.0, 30 * DEG, 30 * DEG, 7.0, 0.0, 1.224, 1.0, 164.0, 0.05, 45.0)
-                  == pytest.approx(0.0, abs=1e-9))
+    assert np.all(
+        wind_load(7.0, 30 * DEG, 30 * DEG, 7.0, 0.0, 1.224, 1.0, 164.0, 0.05, 45.0)
+        == pytest.approx(0.0, abs=1e-9)
+    )
     calm_moving = wind_load(0.0, 30 * DEG, 0.3, 0.0, 2.0, 1.224, 1.0, 164.0, 0.05, 45.0)
     assert calm_moving[:2] == pytest.approx([0.0, -0.5 * 1.224 * 164.0 * 4.0], abs=1e-9)
 
@@ -94,8 +98,9 @@ def test_mean_wave_drift_at_rest() -> None:
     for psi in (0.0, -0.4):
         tau = _tau_env_at_t0(**{"wind.speed": 0.0, "wind.gusts": False, "initial.psi": psi})
         a = 60.0 * DEG - psi
-        np.testing.assert_allclose(tau, [2000 * math.cos(a), 2000 * math.sin(a), 0.0],
-                                   rtol=0.0, atol=1e-9)
+        np.testing.assert_allclose(
+            tau, [2000 * math.cos(a), 2000 * math.sin(a), 0.0], rtol=0.0, atol=1e-9
+        )
 
 
 def test_default_environment_total_near_10_kN() -> None:
@@ -113,8 +118,14 @@ def test_gauss_markov_processes_over_a_long_plant_run() -> None:
     # max_step can be 10 s (one RK4 step per sample; the platform drifts at < 0.5 m/s, whose
     # drag time scale of > 45 s keeps RK4 stable and accurate enough for this test).
     T_run, dt = 100_000.0, 10.0
-    p = params(environment_period=dt, sensor_period=dt, max_step=dt, tau_thrust=dt,
-               tau_angle=dt, **{"wind.gusts": False})
+    p = params(
+        environment_period=dt,
+        sensor_period=dt,
+        max_step=dt,
+        tau_thrust=dt,
+        tau_angle=dt,
+        **{"wind.gusts": False},
+    )
     run = simulate(p, ZERO, ZERO, duration=T_run, dt=dt, with_outputs=False)
     current = np.array([s.current_speed for s in run.states])
     drift = np.array([s.drift_force for s in run.states])
@@ -141,8 +152,15 @@ def test_gauss_markov_processes_over_a_long_plant_run() -> None:
 def test_gauss_markov_clips_hold_when_the_noise_is_large() -> None:
     # A short run at the default 0.1 s sampling with σ far above the clips: the bounds hold at
     # every sample and both ends are reached.
-    p = params(**{"current.std": 2.0, "current.time_constant": 1.0, "waves.drift_std": 50_000.0,
-                  "waves.drift_time_constant": 1.0, "sensor_period": 1.0})
+    p = params(
+        **{
+            "current.std": 2.0,
+            "current.time_constant": 1.0,
+            "waves.drift_std": 50_000.0,
+            "waves.drift_time_constant": 1.0,
+            "sensor_period": 1.0,
+        }
+    )
     run = simulate(p, ZERO, ZERO, duration=20.0, dt=0.1)
     current = np.array([s.current_speed for s in run.states])
     drift = np.array([s.drift_force for s in run.states])
@@ -201,7 +219,8 @@ def test_gust_std_matches_the_harris_band_integral() -> None:
     # The closed form of the full integral: ∫0^∞ (2 + x²)^(−5/6) dx = 2^(−1/3)·B(1/2, 1/3)/2.
     # Checked against the trapezoid rule on a very wide band (the tail beyond 1e4 Hz is <1e-4).
     assert _harris_band_std(w.speed, w.kappa, w.harris_length, 1e-9, 1e4) == pytest.approx(
-        full, rel=1e-3)
+        full, rel=1e-3
+    )
 
 
 def test_gust_sample_std_over_a_long_time() -> None:

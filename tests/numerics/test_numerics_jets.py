@@ -60,8 +60,7 @@ def test_small_angle_step_is_not_rate_limited_and_settles_in_5_s() -> None:
     ref = step_rad * (1.0 - np.exp(-t / p.tau_angle))
     # RK4, h/τ_φ = 0.04: global error ≤ e^−1·(0.04)^4/120·0.5 rad = 4e-9 rad (measured
     # 4e-9 rad); 1e-8 rad is far below anything a jet can resolve.
-    np.testing.assert_allclose(phi, np.broadcast_to(ref[:, None], phi.shape), rtol=0.0,
-                               atol=1e-8)
+    np.testing.assert_allclose(phi, np.broadcast_to(ref[:, None], phi.shape), rtol=0.0, atol=1e-8)
     rate = np.diff(phi[:, 0]) / np.diff(t)
     # The fastest sampled rate is the secant over the first 0.05 s, just under 0.4 rad/s.
     assert rate.max() <= 0.4 + 1e-12
@@ -108,8 +107,9 @@ def test_turn_across_pi_goes_the_short_way() -> None:
     # It never goes near 0: |φ| ≥ 170° throughout (it turns through 180° instead).
     assert np.all(np.abs(phi) >= start - 1e-12)
     # Unwrapped, the turn is monotone and +20°: the short way (the long way is −340°).
-    steps = np.array([[wrap_angle(b - a) for a, b in zip(r0, r1, strict=True)]
-                      for r0, r1 in pairwise(phi)])
+    steps = np.array(
+        [[wrap_angle(b - a) for a, b in zip(r0, r1, strict=True)] for r0, r1 in pairwise(phi)]
+    )
     assert np.all(steps >= 0.0)
     # After 10 s = 8 τ_φ the remaining error is 20°·e^−8 = 0.0067°: within 0.01°.
     np.testing.assert_allclose(steps.sum(axis=0), 20.0 * DEG, rtol=0.0, atol=0.01 * DEG)
@@ -127,27 +127,39 @@ H = math.pi / 2
 # (thrusts, angles, expected (Fx, Fy, Nz)) written by hand from the geometry: jet i at
 # A = (d_AG, 0), B = (−d_DG, d_DC), C = (−d_DG, −d_DC) pushes J·(sin φ, −cos φ), N = x·Fy − y·Fx.
 HAND_CASES = [
-    ((J, J, J), (H, H, H), (3 * J, 0.0, 0.0)),             # all push +x_b: no moment
+    ((J, J, J), (H, H, H), (3 * J, 0.0, 0.0)),  # all push +x_b: no moment
     ((J, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, -J, -d_AG * J)),  # A pushes −y_b ahead of G
     ((J, 0.0, 0.0), (math.pi, 0.0, 0.0), (0.0, J, d_AG * J)),  # A pushes +y_b
-    ((J, 0.0, 0.0), (H, 0.0, 0.0), (J, 0.0, 0.0)),         # A pushes +x_b through G's axis
-    ((0.0, J, 0.0), (0.0, 0.0, 0.0), (0.0, -J, d_DG * J)),   # B pushes −y_b behind G
-    ((0.0, J, 0.0), (0.0, H, 0.0), (J, 0.0, -d_DC * J)),   # B (starboard) pushes +x_b
-    ((0.0, 0.0, J), (0.0, 0.0, H), (J, 0.0, d_DC * J)),    # C (port) pushes +x_b
+    ((J, 0.0, 0.0), (H, 0.0, 0.0), (J, 0.0, 0.0)),  # A pushes +x_b through G's axis
+    ((0.0, J, 0.0), (0.0, 0.0, 0.0), (0.0, -J, d_DG * J)),  # B pushes −y_b behind G
+    ((0.0, J, 0.0), (0.0, H, 0.0), (J, 0.0, -d_DC * J)),  # B (starboard) pushes +x_b
+    ((0.0, 0.0, J), (0.0, 0.0, H), (J, 0.0, d_DC * J)),  # C (port) pushes +x_b
     ((0.0, 0.0, J), (0.0, 0.0, -H), (-J, 0.0, -d_DC * J)),  # C pushes −x_b
     ((0.0, J, J), (0.0, H, -H), (0.0, 0.0, -2 * d_DC * J)),  # B +x_b, C −x_b: a couple
     ((J, J / 2, J / 2), (math.pi, 0.0, 0.0), (0.0, 0.0, (d_AG + d_DG) * J)),  # pure yaw couple
-    ((J, 0.0, 0.0), (math.pi / 6, 0.0, 0.0), (J / 2, -J * math.sqrt(3) / 2,
-                                              -d_AG * J * math.sqrt(3) / 2)),
-    ((0.0, J, 0.0), (0.0, -3 * math.pi / 4, 0.0),
-     (-J / math.sqrt(2), J / math.sqrt(2),
-      -d_DG * J / math.sqrt(2) - d_DC * (-J / math.sqrt(2)))),  # B toward −x_b, +y_b
+    (
+        (J, 0.0, 0.0),
+        (math.pi / 6, 0.0, 0.0),
+        (J / 2, -J * math.sqrt(3) / 2, -d_AG * J * math.sqrt(3) / 2),
+    ),
+    (
+        (0.0, J, 0.0),
+        (0.0, -3 * math.pi / 4, 0.0),
+        (
+            -J / math.sqrt(2),
+            J / math.sqrt(2),
+            -d_DG * J / math.sqrt(2) - d_DC * (-J / math.sqrt(2)),
+        ),
+    ),  # B toward −x_b, +y_b
 ]
 
 
 @pytest.mark.parametrize(("thrust", "angle", "expected"), HAND_CASES)
-def test_tau_c_hand_computed(thrust: tuple[float, float, float], angle: tuple[float, float, float],
-                             expected: tuple[float, float, float]) -> None:
+def test_tau_c_hand_computed(
+    thrust: tuple[float, float, float],
+    angle: tuple[float, float, float],
+    expected: tuple[float, float, float],
+) -> None:
     p = params(calm=True, **_jets("jet_thrust0", thrust), **_jets("jet_angle0", angle))
     # Commands equal to the initial jet state: J̇ = φ̇ = 0 exactly, τ_c stays put.
     run = simulate(p, thrust, angle, duration=0.5, dt=0.25)
@@ -173,14 +185,18 @@ def test_spec_geometry_numbers() -> None:
     thrust=st.lists(st.floats(0.0, 20_000.0), min_size=3, max_size=3),
     angle=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
 )
-def test_tau_from_jets_equals_sum_of_jet_forces_and_moments(thrust: list[float],
-                                                            angle: list[float]) -> None:
+def test_tau_from_jets_equals_sum_of_jet_forces_and_moments(
+    thrust: list[float], angle: list[float]
+) -> None:
     pos = column_positions(d_AG, d_DG, d_DC)
     J_, phi = np.array(thrust), np.array(angle)
     tau = tau_from_jets(control_matrix(d_AG, d_DG, d_DC), J_, phi)
     f = np.stack([J_ * np.sin(phi), -J_ * np.cos(phi)], axis=1)  # spec: J·(sin φ, −cos φ)
-    expected = [f[:, 0].sum(), f[:, 1].sum(), float(np.sum(pos[:, 0] * f[:, 1] -
-                                                           pos[:, 1] * f[:, 0]))]
+    expected = [
+        f[:, 0].sum(),
+        f[:, 1].sum(),
+        float(np.sum(pos[:, 0] * f[:, 1] - pos[:, 1] * f[:, 0])),
+    ]
     # Round-off of sums of terms up to 20 kN × 27.64 m = 5.5e5 N·m: 1e-9 N / N·m.
     np.testing.assert_allclose(tau, expected, rtol=0.0, atol=1e-9)
     np.testing.assert_array_equal(jet_forces(J_, phi)[1::2], J_ * np.cos(phi))
@@ -192,8 +208,9 @@ def test_tau_from_jets_equals_sum_of_jet_forces_and_moments(thrust: list[float],
 @pytest.mark.parametrize("J_const", [20_000.0, 7_500.0])
 def test_energy_integrals_at_constant_thrust(J_const: float) -> None:
     T = 10.0
-    p = params(calm=True, **_jets("jet_thrust0", (J_const,) * 3),
-               **_jets("jet_angle0", (0.3, -1.0, 2.0)))
+    p = params(
+        calm=True, **_jets("jet_thrust0", (J_const,) * 3), **_jets("jet_angle0", (0.3, -1.0, 2.0))
+    )
     run = simulate(p, (J_const,) * 3, (0.3, -1.0, 2.0), duration=T, dt=0.5)
     e = run.outs[-1].energy
     disk = math.sqrt(2.0 * p.water_density * p.nozzle_area)
@@ -201,8 +218,9 @@ def test_energy_integrals_at_constant_thrust(J_const: float) -> None:
     # Constant integrands: RK4 integrates them exactly; only the 200-step sum rounds
     # (measured ≤ 1.6e-15 relative).
     np.testing.assert_allclose(e, expected, rtol=1e-9, atol=0.0)
-    np.testing.assert_allclose(run.series("energy")[:, 0], 3 * J_const**2 * run.times,
-                               rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(
+        run.series("energy")[:, 0], 3 * J_const**2 * run.times, rtol=1e-9, atol=1e-6
+    )
     if J_const == 20_000.0:
         # Saturated on all jets: 1200 kN²·s per second; Table I's 1.28e5 kN²·s = 106.7 s.
         assert e[0] / T / 1e6 == pytest.approx(1200.0, rel=1e-12)
@@ -230,29 +248,37 @@ def test_energy_integrals_follow_the_actual_thrust() -> None:
 
 commands = st.one_of(
     st.floats(-1e12, 1e12),
-    st.sampled_from([0.0, -0.0, 20_000.0, 20_000.000001, -1e-300, 1e300, -1e300,
-                     float(np.finfo(float).max)]),
+    st.sampled_from(
+        [0.0, -0.0, 20_000.0, 20_000.000001, -1e-300, 1e300, -1e300, float(np.finfo(float).max)]
+    ),
 )
 angles = st.one_of(
     st.floats(-1e6, 1e6),
-    st.sampled_from([math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 1e300, -1e300,
-                     math.nextafter(math.pi, 4.0)]),
+    st.sampled_from(
+        [math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 1e300, -1e300, math.nextafter(math.pi, 4.0)]
+    ),
 )
 
 
 @settings(max_examples=40, deadline=None)
 @given(
     schedule=st.lists(
-        st.tuples(st.lists(commands, min_size=3, max_size=3),
-                  st.lists(angles, min_size=3, max_size=3)),
-        min_size=1, max_size=4),
+        st.tuples(
+            st.lists(commands, min_size=3, max_size=3), st.lists(angles, min_size=3, max_size=3)
+        ),
+        min_size=1,
+        max_size=4,
+    ),
     thrust0=st.lists(st.floats(0.0, 20_000.0), min_size=3, max_size=3),
     angle0=st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3),
     dt=st.sampled_from([0.05, 0.1, 0.13]),
 )
-def test_jet_limits_hold_for_any_command(schedule: list[tuple[list[float], list[float]]],
-                                         thrust0: list[float], angle0: list[float],
-                                         dt: float) -> None:
+def test_jet_limits_hold_for_any_command(
+    schedule: list[tuple[list[float], list[float]]],
+    thrust0: list[float],
+    angle0: list[float],
+    dt: float,
+) -> None:
     p = params(calm=True, **_jets("jet_thrust0", thrust0), **_jets("jet_angle0", angle0))
     steps_per_cmd = 5
 
@@ -280,14 +306,12 @@ def test_jet_limits_hold_for_any_command(schedule: list[tuple[list[float], list[
 @pytest.mark.parametrize("fail_time", [2.0, 2.03])
 def test_jet_failure_decays_thrust_with_tau_and_clears_jet_ok(fail_time: float) -> None:
     J0 = 10_000.0
-    p = params(calm=True, **_jets("jet_thrust0", (J0,) * 3),
-               **{"jet_fail_time.B": fail_time})
+    p = params(calm=True, **_jets("jet_thrust0", (J0,) * 3), **{"jet_fail_time.B": fail_time})
     # Jet B is commanded to full thrust throughout: a failed jet ignores its command.
     run = simulate(p, (J0, 20_000.0, J0), (0.0,) * 3, duration=7.0, dt=0.05)
     t, J_, ok = run.times, run.series("jet_thrust"), run.series("jet_ok")
     before = t < fail_time - 1e-9
-    ref_B = np.where(before, 20_000.0 - (20_000.0 - J0) * np.exp(-t),
-                     0.0)
+    ref_B = np.where(before, 20_000.0 - (20_000.0 - J0) * np.exp(-t), 0.0)
     J_fail = 20_000.0 - (20_000.0 - J0) * math.exp(-fail_time)
     ref_B = np.where(before, ref_B, J_fail * np.exp(-(t - fail_time) / p.tau_thrust))
     # RK4, h ≤ 0.05 s on a linear lag (the step is split at the failure time): global error

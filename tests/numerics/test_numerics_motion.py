@@ -27,9 +27,18 @@ def _free_decay(u0: float, k: float, m11: float, t: np.ndarray) -> tuple[np.ndar
 @pytest.mark.parametrize("u0", [0.3, 2.0])
 def test_free_decay_drag_only_matches_closed_form(u0: float) -> None:
     # Air drag off (wind.area 0): only 3 columns of quadratic drag, m11·u̇ = −3·k_d·u².
-    p = params(calm=True, rest=True, **{"initial.x": 5.0, "initial.y": -3.0, "initial.u": u0,
-                                        "wind.area": 0.0, "sensor_period": 1.0,
-                                        "environment_period": 1.0})
+    p = params(
+        calm=True,
+        rest=True,
+        **{
+            "initial.x": 5.0,
+            "initial.y": -3.0,
+            "initial.u": u0,
+            "wind.area": 0.0,
+            "sensor_period": 1.0,
+            "environment_period": 1.0,
+        },
+    )
     run = simulate(p, ZERO, ZERO, duration=40.0, dt=1.0)
     u_ref, dx_ref = _free_decay(u0, 3.0 * p.drag, run.model.m11, run.times)
     pose, vel = run.series("pose"), run.series("velocity")
@@ -49,8 +58,9 @@ def test_free_decay_includes_air_drag_of_own_motion() -> None:
     # air drags the moving platform with ½ρ_a·C_w·A_w = 100.4 N·s²/m², 0.3 % of 3·k_d. The
     # closed form holds with k = 3·k_d + ½ρ_a·C_w·A_w.
     u0 = 1.0
-    p = params(calm=True, rest=True, **{"initial.u": u0, "sensor_period": 1.0,
-                                        "environment_period": 1.0})
+    p = params(
+        calm=True, rest=True, **{"initial.u": u0, "sensor_period": 1.0, "environment_period": 1.0}
+    )
     run = simulate(p, ZERO, ZERO, duration=40.0, dt=1.0)
     w = p.wind
     k = 3.0 * p.drag + 0.5 * w.air_density * w.C_w * w.area
@@ -69,9 +79,14 @@ def test_top_speed_at_full_thrust() -> None:
     # ≈ 1.33 m/s". All jets start at and hold J_max at φ = π/2, pushing +x_b; ψ = 0, so from
     # rest m11·u̇ = F − k·u²: u(t) = u_top·tanh(t/T), x(t) = u_top·T·ln cosh(t/T),
     # u_top = √(F/k), T = m11/√(F·k).
-    p = params(calm=True, rest=True, **{f"jet_thrust0.{j}": 20_000.0 for j in "ABC"},
-               **{f"jet_angle0.{j}": math.pi / 2 for j in "ABC"},
-               sensor_period=1.0, environment_period=1.0)
+    p = params(
+        calm=True,
+        rest=True,
+        **{f"jet_thrust0.{j}": 20_000.0 for j in "ABC"},
+        **{f"jet_angle0.{j}": math.pi / 2 for j in "ABC"},
+        sensor_period=1.0,
+        environment_period=1.0,
+    )
     run = simulate(p, (20_000.0,) * 3, (math.pi / 2,) * 3, duration=60.0, dt=1.0)
     w = p.wind
     k = 3.0 * p.drag + 0.5 * w.air_density * w.C_w * w.area
@@ -83,10 +98,12 @@ def test_top_speed_at_full_thrust() -> None:
     assert u_top == pytest.approx(1.33, abs=0.005)  # 1.327 m/s with the air drag, 1.329 without
     # RK4 at h = 0.05 s on a smooth ODE with time scale T = 17 s: measured relative errors
     # 1.4e-12 (u) and 1.2e-12 (x); 1e-9 relative as in the free decay.
-    np.testing.assert_allclose(run.series("velocity")[:, 0], u_top * np.tanh(t / T),
-                               rtol=1e-9, atol=0.0)
-    np.testing.assert_allclose(run.series("pose")[:, 0], u_top * T * np.log(np.cosh(t / T)),
-                               rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(
+        run.series("velocity")[:, 0], u_top * np.tanh(t / T), rtol=1e-9, atol=0.0
+    )
+    np.testing.assert_allclose(
+        run.series("pose")[:, 0], u_top * T * np.log(np.cosh(t / T)), rtol=1e-9, atol=0.0
+    )
     # After 60 s = 3.5 T the platform is within 0.2 % of its top speed (1 − tanh 3.5 = 0.17 %).
     assert run.series("velocity")[-1, 0] == pytest.approx(u_top, rel=2e-3)
 
@@ -96,10 +113,20 @@ def test_free_spin_keeps_inertial_velocity_constant() -> None:
     # the body velocity then rotates at −r, so R(ψ)·(u, v) is constant and G moves in a
     # straight line at constant speed while the platform spins: the sign check of c(ν).
     u0, v0, r0, psi0 = 0.6, -0.3, 0.04, 0.3
-    p = params(calm=True, rest=True, drag=0.0, **{"wind.area": 0.0, "initial.u": u0,
-                                                  "initial.v": v0, "initial.r": r0,
-                                                  "initial.psi": psi0, "sensor_period": 1.0,
-                                                  "environment_period": 1.0})
+    p = params(
+        calm=True,
+        rest=True,
+        drag=0.0,
+        **{
+            "wind.area": 0.0,
+            "initial.u": u0,
+            "initial.v": v0,
+            "initial.r": r0,
+            "initial.psi": psi0,
+            "sensor_period": 1.0,
+            "environment_period": 1.0,
+        },
+    )
     run = simulate(p, ZERO, ZERO, duration=30.0, dt=1.0)
     v_inertial = rotation(psi0) @ np.array([u0, v0])
     pose, vel = run.series("pose"), run.series("velocity")

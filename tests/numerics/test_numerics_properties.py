@@ -10,14 +10,14 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from numerics_support import Run, params, simulate
 
 from fmus.numerics.environment import GustField, gauss_markov_step, harris_spectrum, wind_load
 from fmus.numerics.geometry import column_positions, control_matrix, jet_forces, tau_from_jets
-from fmus.numerics.hydrodynamics import coriolis, mass_diagonal, morison_drag
-from fmus.numerics.jets import angle_rate, thrust_rate, wrap_array
+from fmus.numerics.hydrodynamics import coriolis, drag_jacobian_rows, mass_diagonal, morison_drag
+from fmus.numerics.jets import angle_rate, thrust_rate, wrap1, wrap_array
 from fmus.numerics.kinematics import rotation, wrap_angle
 from fmus.numerics.parameters import flatten, from_flat
 from fmus.numerics.plant import PlantModel, PlantParams, PlantState, initial_state, outputs, step
@@ -94,12 +94,20 @@ positive = st.floats(1e-3, 1e12)
 
 
 @settings(max_examples=100, deadline=None)
-@given(mass=positive, added_mass=st.floats(0.0, 1e12), inertia=positive,
-       d_AG=st.floats(0.1, 500.0), d_DG=st.floats(0.1, 500.0), d_DC=st.floats(0.1, 500.0))
-def test_mass_matrix_symmetric_positive_definite(mass: float, added_mass: float, inertia: float,
-                                                 d_AG: float, d_DG: float, d_DC: float) -> None:
-    p = PlantParams().replace(mass=mass, added_mass=added_mass, inertia_zz=inertia, d_AG=d_AG,
-                              d_DG=d_DG, d_DC=d_DC)
+@given(
+    mass=positive,
+    added_mass=st.floats(0.0, 1e12),
+    inertia=positive,
+    d_AG=st.floats(0.1, 500.0),
+    d_DG=st.floats(0.1, 500.0),
+    d_DC=st.floats(0.1, 500.0),
+)
+def test_mass_matrix_symmetric_positive_definite(
+    mass: float, added_mass: float, inertia: float, d_AG: float, d_DG: float, d_DC: float
+) -> None:
+    p = PlantParams().replace(
+        mass=mass, added_mass=added_mass, inertia_zz=inertia, d_AG=d_AG, d_DG=d_DG, d_DC=d_DC
+    )
     model = PlantModel.from_params(p)
     M = np.diag([model.m11, model.m11, model.m33])
     np.testing.assert_array_equal(M, M.T)
@@ -123,12 +131,22 @@ def test_default_mass_matrix_matches_spec() -> None:
 
 
 @settings(max_examples=12, deadline=None)
-@given(u=st.floats(-2.0, 2.0), v=st.floats(-2.0, 2.0), r=st.floats(-0.05, 0.05),
-       psi=st.floats(-math.pi, math.pi), coriolis_on=st.booleans())
+@given(
+    u=st.floats(-2.0, 2.0),
+    v=st.floats(-2.0, 2.0),
+    r=st.floats(-0.05, 0.05),
+    psi=st.floats(-math.pi, math.pi),
+    coriolis_on=st.booleans(),
+)
 def test_kinetic_energy_never_grows_without_thrust_or_environment(
-        u: float, v: float, r: float, psi: float, coriolis_on: bool) -> None:
-    p = params(calm=True, rest=True, coriolis=coriolis_on,
-               **{"initial.u": u, "initial.v": v, "initial.r": r, "initial.psi": psi})
+    u: float, v: float, r: float, psi: float, coriolis_on: bool
+) -> None:
+    p = params(
+        calm=True,
+        rest=True,
+        coriolis=coriolis_on,
+        **{"initial.u": u, "initial.v": v, "initial.r": r, "initial.psi": psi},
+    )
     run = simulate(p, ZERO, ZERO, duration=10.0, dt=0.05)  # one RK4 step per output
     m11, m33 = run.model.m11, run.model.m33
     nu = run.series("velocity")
@@ -163,10 +181,17 @@ vec3 = st.lists(st.floats(-1e4, 1e4), min_size=3, max_size=3)
 
 @settings(max_examples=15, deadline=None)
 @given(thrust=vec3, angle=vec3, dt=st.sampled_from([0.05, 0.1, 0.37]))
-def test_step_and_outputs_do_not_mutate_their_inputs(thrust: list[float], angle: list[float],
-                                                     dt: float) -> None:
-    p = params(**{"gnss_dropout.start": 0.0, "gnss_dropout.duration": 0.2,
-                  "jet_fail_time.A": 0.1, "waves.first_order": True})
+def test_step_and_outputs_do_not_mutate_their_inputs(
+    thrust: list[float], angle: list[float], dt: float
+) -> None:
+    p = params(
+        **{
+            "gnss_dropout.start": 0.0,
+            "gnss_dropout.duration": 0.2,
+            "jet_fail_time.A": 0.1,
+            "waves.first_order": True,
+        }
+    )
     model = PlantModel.from_params(p)
     positions, B, fail = model.positions.copy(), model.B.copy(), model.fail_time.copy()
     rng = np.random.default_rng(5)
@@ -185,8 +210,17 @@ def test_step_and_outputs_do_not_mutate_their_inputs(thrust: list[float], angle:
     out = outputs(model, new)
     _assert_same(new, snap_new)
     # Outputs are copies: writing into them cannot reach the state.
-    for name in ("pose", "velocity", "pose_meas", "velocity_meas", "jet_thrust", "jet_angle",
-                 "tau_c", "tau_env", "energy"):
+    for name in (
+        "pose",
+        "velocity",
+        "pose_meas",
+        "velocity_meas",
+        "jet_thrust",
+        "jet_angle",
+        "tau_c",
+        "tau_env",
+        "energy",
+    ):
         getattr(out, name)[...] = 12345.0
     _assert_same(new, snap_new)
     np.testing.assert_array_equal(model.positions, positions)
@@ -195,10 +229,10 @@ def test_step_and_outputs_do_not_mutate_their_inputs(thrust: list[float], angle:
 
 
 @settings(max_examples=50, deadline=None)
-@given(thrust=vec3, angle=vec3, nu=vec3, current=st.lists(st.floats(-2, 2), min_size=2,
-                                                          max_size=2))
-def test_pure_functions_do_not_mutate_their_inputs(thrust: list[float], angle: list[float],
-                                                   nu: list[float], current: list[float]) -> None:
+@given(thrust=vec3, angle=vec3, nu=vec3, current=st.lists(st.floats(-2, 2), min_size=2, max_size=2))
+def test_pure_functions_do_not_mutate_their_inputs(
+    thrust: list[float], angle: list[float], nu: list[float], current: list[float]
+) -> None:
     J_, phi, nu_, cur = (np.array(a) for a in (thrust, angle, nu, current))
     pos = column_positions(27.64, 13.82, 17.5)
     B = control_matrix(27.64, 13.82, 17.5)
@@ -219,8 +253,7 @@ def test_pure_functions_do_not_mutate_their_inputs(thrust: list[float], angle: l
     g_before = [gusts.omega.copy(), gusts.amplitude.copy(), gusts.phase.copy()]
     gusts(3.0)
     gusts.std()
-    for a, b in zip((gusts.omega, gusts.amplitude, gusts.phase), g_before,
-                    strict=True):
+    for a, b in zip((gusts.omega, gusts.amplitude, gusts.phase), g_before, strict=True):
         np.testing.assert_array_equal(a, b)
     wind_load(7.0, 0.5, 0.1, nu_[0], nu_[1], 1.224, 1.0, 164.0, 0.05, 45.0)
     gauss_markov_step(0.3, 0.3, 0.05, 300.0, 0.1, np.random.default_rng(0))
@@ -250,14 +283,31 @@ def _schedule(k: int, t: float) -> tuple[list[float], list[float]]:
 
 
 def _all_outputs(run: Run) -> list[np.ndarray]:
-    names = ("pose", "velocity", "pose_meas", "velocity_meas", "gnss_ok", "jet_thrust",
-             "jet_angle", "jet_ok", "tau_c", "tau_env", "energy")
+    names = (
+        "pose",
+        "velocity",
+        "pose_meas",
+        "velocity_meas",
+        "gnss_ok",
+        "jet_thrust",
+        "jet_angle",
+        "jet_ok",
+        "tau_c",
+        "tau_env",
+        "energy",
+    )
     return [run.series(n) for n in names]
 
 
 def test_same_seed_same_run_bit_for_bit_other_seed_differs() -> None:
-    p = params(**{"gnss_dropout.start": 3.0, "gnss_dropout.duration": 1.0,
-                  "jet_fail_time.C": 4.0, "waves.first_order": True})
+    p = params(
+        **{
+            "gnss_dropout.start": 3.0,
+            "gnss_dropout.duration": 1.0,
+            "jet_fail_time.C": 4.0,
+            "waves.first_order": True,
+        }
+    )
     a = simulate(p, _schedule, duration=8.0, dt=0.1)
     b = simulate(p, _schedule, duration=8.0, dt=0.1)
     for x, y in zip(_all_outputs(a), _all_outputs(b), strict=True):
@@ -302,3 +352,38 @@ def test_draws_do_not_depend_on_the_communication_step(dt_fine: float) -> None:
             # sub-step times (measured 6e-17 m/s, 1.8e-12 N, 7e-15 rad); 1e-12 m, 1e-9 N.
             np.testing.assert_allclose(oc.pose, of.pose, rtol=0.0, atol=1e-12)
             np.testing.assert_allclose(oc.jet_thrust, of.jet_thrust, rtol=0.0, atol=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(angles=st.lists(moderate, min_size=1, max_size=20))
+@example(angles=[math.pi, -math.pi, 3 * math.pi, math.nextafter(math.pi, 4.0), 0.0, -0.0])
+def test_wrap1_is_wrap_array_bit_for_bit(angles: list[float]) -> None:
+    # The plant wraps its jet angles on Python floats (issue #9): exactly as wrap_array.
+    assert [wrap1(a) for a in angles] == wrap_array(np.array(angles)).tolist()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    nu=st.tuples(*[st.floats(-10.0, 10.0)] * 3),
+    current=st.tuples(*[st.floats(-2.0, 2.0)] * 2),
+)
+def test_drag_jacobian_rows_equal_finite_differences(
+    nu: tuple[float, float, float], current: tuple[float, float]
+) -> None:
+    positions = column_positions(9.0, 5.0, 8.7)
+    u, v, r = nu
+    speeds = [math.hypot(u - r * y - current[0], v + r * x - current[1]) for x, y in positions]
+    assume(min(speeds) > 0.01)  # |v|v is C¹ but not C² at rest: central differences err O(h) there
+    jac = np.array(drag_jacobian_rows(300.0, positions.tolist(), *nu, *current))
+    h = 1e-6
+    for k in range(3):
+        up, down = np.array(nu, dtype=float), np.array(nu, dtype=float)
+        up[k] += h
+        down[k] -= h
+        numeric = (
+            morison_drag(300.0, positions, up, current)
+            - morison_drag(300.0, positions, down, current)
+        ) / (2 * h)
+        np.testing.assert_allclose(
+            jac[:, k], numeric, rtol=1e-4, atol=1e-3 * (1 + np.abs(numeric).max())
+        )

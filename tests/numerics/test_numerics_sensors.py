@@ -43,8 +43,7 @@ def test_noise_is_bounded_and_held_between_samples() -> None:
     k = np.floor(run.times / p.sensor_period + 1e-6).astype(int)
     for sample in np.unique(k):
         rows = n[k == sample]
-        np.testing.assert_allclose(rows, np.broadcast_to(rows[0], rows.shape), rtol=0.0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(rows, np.broadcast_to(rows[0], rows.shape), rtol=0.0, atol=1e-12)
     # ... and it does change from one sample to the next (60 samples, all distinct).
     firsts = np.array([n[k == s][0] for s in np.unique(k)])
     assert len(np.unique(firsts[:, 0])) == len(firsts)
@@ -66,8 +65,12 @@ def test_noise_statistics_in_the_plant() -> None:
     assert np.std(n[:, 3:5]) == pytest.approx(p.noise.velocity, rel=0.07)
     assert np.std(n[:, 5]) == pytest.approx(p.noise.yaw_rate, rel=0.07)
     # Means zero within 4 standard errors (std/√n).
-    for col, s in ((0, b_pos / math.sqrt(3)), (2, b_psi / math.sqrt(3)),
-                   (3, p.noise.velocity), (5, p.noise.yaw_rate)):
+    for col, s in (
+        (0, b_pos / math.sqrt(3)),
+        (2, b_psi / math.sqrt(3)),
+        (3, p.noise.velocity),
+        (5, p.noise.yaw_rate),
+    ):
         assert abs(n[:, col].mean()) <= 4 * s / math.sqrt(len(n))
     # The heading noise is in radians and is the spec's ±1°: it fills most of the band.
     assert np.max(np.abs(n[:, 2])) == pytest.approx(1.0 * DEG, rel=0.01)
@@ -78,15 +81,24 @@ def test_draw_noise_statistics() -> None:
     # 40 000 draws: standard errors of the std ~0.22 % (uniform), 0.35 % (Gaussian): 1.5 %.
     rng = np.random.default_rng(3)
     n = np.array([draw_noise(2.0, 0.5, 0.3, 0.01, rng) for _ in range(40_000)])
-    np.testing.assert_allclose(n.std(axis=0), [2 / math.sqrt(3), 2 / math.sqrt(3),
-                                               0.5 / math.sqrt(3), 0.3, 0.3, 0.01], rtol=0.015)
+    np.testing.assert_allclose(
+        n.std(axis=0),
+        [2 / math.sqrt(3), 2 / math.sqrt(3), 0.5 / math.sqrt(3), 0.3, 0.3, 0.01],
+        rtol=0.015,
+    )
     assert np.all(np.abs(n[:, :2]) <= 2.0)
     assert np.all(np.abs(n[:, 2]) <= 0.5)
 
 
 def test_zero_noise_gives_exact_measurements() -> None:
-    p = params(**{"noise.position": 0.0, "noise.heading": 0.0, "noise.velocity": 0.0,
-                  "noise.yaw_rate": 0.0})
+    p = params(
+        **{
+            "noise.position": 0.0,
+            "noise.heading": 0.0,
+            "noise.velocity": 0.0,
+            "noise.yaw_rate": 0.0,
+        }
+    )
     run = simulate(p, ZERO, ZERO, duration=1.0, dt=0.1)
     for o in run.outs:
         np.testing.assert_array_equal(o.pose_meas, o.pose)
@@ -94,8 +106,9 @@ def test_zero_noise_gives_exact_measurements() -> None:
 
 
 @pytest.mark.parametrize(("start", "duration", "dt"), [(2.0, 1.5, 0.05), (2.03, 1.5, 0.01)])
-def test_gnss_dropout_holds_position_for_exactly_start_to_end(start: float, duration: float,
-                                                             dt: float) -> None:
+def test_gnss_dropout_holds_position_for_exactly_start_to_end(
+    start: float, duration: float, dt: float
+) -> None:
     base = params()
     dropped = base.replace(**{"gnss_dropout.start": start, "gnss_dropout.duration": duration})
     ref = simulate(base, ZERO, ZERO, duration=5.0, dt=dt)

@@ -9,8 +9,9 @@ class ToyGain(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.k, self.u, self.y = 1.0, 0.0, 0.0
-        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed))
+        self.register_variable(
+            Real("k", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        )
         self.register_variable(Real("u", causality=Fmi2Causality.input))
         self.register_variable(Real("y", causality=Fmi2Causality.output))
 
