@@ -218,7 +218,7 @@ def law(
     and N_des = −h_z − m̂33((c_ψ + c_r) r_e + (λ_ψ + c_r c_ψ)ψ_e). Along the model
     ν̇ = M̂⁻¹(h + τ_c + b), ρ̇ = ν_e + d + r(ρ₂, −ρ₁), ḋ = r_e R(−ψ_e) J ν_R.
     """
-    *vectors, lyapunov = _law(
+    error, rho, z, tau_des, tau_des_dot, zeta, zeta_dot, nu_dot, lyapunov = _law(
         model,
         eta.tolist(),
         nu.tolist(),
@@ -227,7 +227,17 @@ def law(
         nu_r.tolist(),
         None if bias_b is None else bias_b.tolist(),
     )
-    return LawTerms(*map(np.array, vectors), lyapunov_pose=lyapunov)
+    return LawTerms(
+        error=np.array(error),
+        rho=np.array(rho),
+        z=np.array(z),
+        tau_des=np.array(tau_des),
+        tau_des_dot=np.array(tau_des_dot),
+        zeta=np.array(zeta),
+        zeta_dot=np.array(zeta_dot),
+        nu_dot=np.array(nu_dot),
+        lyapunov_pose=lyapunov,
+    )
 
 
 _Terms = tuple[
