@@ -77,3 +77,17 @@ def test_random_inputs_give_only_documented_statuses(kind: str, data: st.DataObj
             assert any(name in new[0] for name in bad), (bad, new)
         slave.values.update(ordinary)  # back to ordinary inputs: the FMU goes on
         assert slave.do_step(k * H, H), _errors(slave)[-1:]
+
+
+def test_a_publisher_names_its_outputs_once_and_checks_every_vector() -> None:
+    slave = _slave("allocator")
+    with pytest.raises(KeyError, match=r"no variable\(s\) tau_alloc.Mz"):
+        slave.publisher(("tau_alloc", ("Fx", "Fy", "Mz")))
+    publish = slave.publisher("tul.p", ("tau_alloc", ("Fx", "Fy", "Nz")))
+    publish(0.5, [1, 2.5, -3.0])
+    assert [slave.values[n] for n in ("tul.p", "tau_alloc.Fx", "tau_alloc.Nz")] == [0.5, 1.0, -3.0]
+    assert isinstance(slave.values["tau_alloc.Fx"], float)  # converted by kind
+    with pytest.raises(ValueError, match="2 values for a vector of 3"):
+        publish(0.5, [1.0, 2.0])
+    with pytest.raises(TypeError, match="takes 2 values, 1 given"):
+        publish(0.5)

@@ -73,6 +73,14 @@ class ThrustAllocator(SuiteSlave):
         return _interface()
 
     def setup(self, start_time: float) -> None:
+        self._publish = self.publisher(
+            ("jet_thrust_cmd", JETS),
+            ("jet_angle_cmd", JETS),
+            "tul.p",
+            "tul.limit",
+            "tul.distance",
+            ("tau_alloc", _LOAD),
+        )
         self._model = allocation.AllocatorModel.from_params(
             self.parameters(allocation.AllocatorParams)
         )
@@ -99,16 +107,5 @@ class ThrustAllocator(SuiteSlave):
         new_state, out = allocation.step(self._model, state, inputs, latch=latch)
         if out.warning is not None:
             self.log(f"{self.instance_name}: {out.warning}", Fmi2Status.warning)
-        self.publish(
-            {
-                "tul.p": float(out.p),
-                "tul.limit": float(out.limit),
-                "tul.distance": float(out.distance),
-            }
-        )
-        self.publish_vectors(
-            ("jet_thrust_cmd", JETS, out.thrust_cmd),
-            ("jet_angle_cmd", JETS, out.angle_cmd),
-            ("tau_alloc", _LOAD, out.tau_alloc),
-        )
+        self._publish(out.thrust_cmd, out.angle_cmd, out.p, out.limit, out.distance, out.tau_alloc)
         return new_state

@@ -94,6 +94,9 @@ class BacksteppingController(SuiteSlave):
         return bs.ControllerModel.from_params, bs.controller_init, bs.control_step
 
     def setup(self, start_time: float) -> None:
+        self._publish_outputs = self.publisher(
+            "lyapunov", ("tau_cmd", _LOAD), ("error", _POSE), ("estimate", _ESTIMATE)
+        )
         from_params, init, self._sample = self._law()
         assert self.parameter_set is not None
         self._model = from_params(self.parameters(self.parameter_set))
@@ -108,9 +111,4 @@ class BacksteppingController(SuiteSlave):
         self._publish(out)
 
     def _publish(self, out: bs.ControllerOutputs) -> None:
-        self.publish({"lyapunov": float(out.lyapunov)})
-        self.publish_vectors(
-            ("tau_cmd", _LOAD, out.tau_cmd),
-            ("error", _POSE, out.error),
-            ("estimate", _ESTIMATE, out.estimate),
-        )
+        self._publish_outputs(out.lyapunov, out.tau_cmd, out.error, out.estimate)

@@ -15,7 +15,7 @@ turns the numerics' errors into FMI statuses with a logged message; no equation 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -33,7 +33,6 @@ _PINNED: list[object] = []  # see SuiteSlave._fatal
 
 _CAUSALITY = {c.name: c for c in Fmi2Causality}
 _FMI_TYPE = {float: "Real", int: "Integer", bool: "Boolean"}
-_VECTOR_NAMES: dict[tuple[str, tuple[str, ...]], tuple[str, ...]] = {}  # "pose" → "pose.x", …
 
 # FMI 2.0 modelDescription child order (fmi2ModelDescription.xsd).
 _ORDER = (
@@ -275,17 +274,49 @@ class SuiteSlave(Fmi2Slave):
         """Set output values by name."""
         self.values.update(values)
 
-    def publish_vectors(self, *vectors: tuple[str, tuple[str, ...], Any]) -> None:
-        """Set ``prefix.<axis>`` outputs from ``(prefix, axes, values)`` triples, as floats."""
-        update = self.values.update
-        for prefix, axes, values in vectors:
-            names = _VECTOR_NAMES.get((prefix, axes))
-            if names is None:
-                names = _VECTOR_NAMES[prefix, axes] = tuple(f"{prefix}.{a}" for a in axes)
-            # An array's tolist() makes its Python floats in one C call (iterating it would
-            # box a numpy scalar per element); float() then leaves a float as it is.
-            tolist = getattr(values, "tolist", None)
-            update(zip(names, map(float, values if tolist is None else tolist()), strict=True))
+    def publisher(
+        self, *items: str | tuple[str, tuple[str, ...]], kind: type = float
+    ) -> Callable[..., None]:
+        """A prepared setter of outputs, for every step: ``publish(*values)``.
+
+        ``items`` name the outputs in the order ``publish`` takes their values: a name for one
+        value, or ``(prefix, axes)`` for a vector (an array or a sequence) that sets
+        ``prefix.<axis>``; each value is converted by ``kind``. The names are resolved here, once
+        (an unknown one is a ``KeyError`` now, not at the first step); a vector of the wrong
+        length is a ``ValueError``, a wrong number of values a ``TypeError``.
+        """
+        names: list[str] = []
+        sizes: list[int] = []  # 0 for a single value
+        for item in items:
+            if isinstance(item, str):
+                names.append(item)
+                sizes.append(0)
+            else:
+                prefix, axes = item
+                names += [f"{prefix}.{axis}" for axis in axes]
+                sizes.append(len(axes))
+        unknown = [n for n in names if n not in self.values]
+        if unknown:
+            raise KeyError(f"{type(self).__name__} has no variable(s) {', '.join(unknown)}")
+        flat_names, update = tuple(names), self.values.update
+
+        def publish(*values: Any) -> None:
+            if len(values) != len(sizes):
+                raise TypeError(f"publish takes {len(sizes)} values, {len(values)} given")
+            flat: list[Any] = []
+            for value, size in zip(values, sizes, strict=True):
+                if not size:
+                    flat.append(value)
+                    continue
+                # An array's tolist() makes its Python numbers in one C call.
+                tolist = getattr(value, "tolist", None)
+                seq = value if tolist is None else tolist()
+                if len(seq) != size:
+                    raise ValueError(f"{len(seq)} values for a vector of {size}")
+                flat += seq
+            update(zip(flat_names, map(kind, flat), strict=True))
+
+        return publish
 
     def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
         """Current values of ``names`` (inputs, typically)."""

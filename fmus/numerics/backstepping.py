@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -40,6 +40,7 @@ from .kinematics import wrap_angle
 from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
 from .parameters import ParamSet, group, param
 from .plant import PlantParams
+from .records import evolve
 
 __all__ = [
     "ControllerInputs",
@@ -495,7 +496,7 @@ def _estimate(
             dt,
             position_valid=new_fix,
         )
-    return replace(state, observer=obs, last_fix=fix), obs.x.copy()
+    return evolve(state, observer=obs, last_fix=fix), obs.x.copy()
 
 
 @guarded
@@ -535,7 +536,7 @@ def control_step(
     if isinstance(g, GainsA):
         tau_cmd = [a + g.tau1 * b for a, b in zip(tau_c, p_des, strict=True)]
         lyap = lyap_pose + 0.5 * _square(z_f)
-        return replace(state, started=True), _outputs(tau_cmd, error, lyap, est)
+        return evolve(state, started=True), _outputs(tau_cmd, error, lyap, est)
     t_d = p.derivative_filter_time
     if state.force_rate is None or state.tau_des_rate is None:
         force_rate, tau_des_rate = Filter.start(tau_c), Filter.start(tau_des_dot)
@@ -552,7 +553,7 @@ def control_step(
         for a, b, c, z, k, w in zip(tau_c, rate, p_des_dot, z_f, c_p, z_p, strict=True)
     ]
     lyap = lyap_pose + 0.5 * (_square(z_f) + _square(z_p))
-    new_state = replace(state, started=True, force_rate=force_rate, tau_des_rate=tau_des_rate)
+    new_state = evolve(state, started=True, force_rate=force_rate, tau_des_rate=tau_des_rate)
     return new_state, _outputs(tau_cmd, error, lyap, est)
 
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -50,6 +50,7 @@ from .kinematics import rotation, wrap_angle
 from .observer import ObserverParams
 from .parameters import ParamSet, group, param
 from .plant import PlantParams
+from .records import evolve
 
 __all__ = [
     "AxisGains",
@@ -346,5 +347,5 @@ def control_step(
         )
         terms = law(model, w_new, eta, nu, ref_pose, ref_vel, bias_b)
     tau_cmd, _, _ = _saturate(p, terms.tau)
-    new_state = replace(state, integral=w_new, estimator=estimator)
+    new_state = evolve(state, integral=w_new, estimator=estimator)
     return new_state, bs.ControllerOutputs(tau_cmd, terms.error, terms.energy, est)

@@ -16,7 +16,7 @@ Equations of motion (paper eqs. 1, 5): η̇ = R(ψ)ν, M ν̇ = q(ν, ν_c) + q_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,11 +24,12 @@ from numpy.typing import NDArray
 
 from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
 from .errors import InputError, Problem
-from .geometry import column_positions, control_matrix, jet_load, tau_from_jets
+from .geometry import column_positions, control_matrix, jet_load
 from .hydrodynamics import drag_load, mass_diagonal
 from .jets import angle_rate1, thrust_rate1, wrap1, wrap_array
 from .kinematics import wrap_angle
 from .parameters import JETS, ParamSet, group, param, per_jet
+from .records import evolve
 from .sensors import draw_noise
 
 __all__ = [
@@ -346,12 +347,6 @@ def _pow15(j: float) -> float:
         return math.inf
 
 
-def pose_uv(x: NDArray[np.float64]) -> tuple[float, float, float]:
-    """(ψ, u, v) of a state vector, as Python floats."""
-    psi, u, v = x[2:5].tolist()
-    return psi, u, v
-
-
 def _env_load(
     model: PlantModel,
     env: tuple[float, float],
@@ -493,7 +488,7 @@ def _env_sample(model: PlantModel, state: PlantState, rng: np.random.Generator) 
     wave_noise = state.wave_noise
     if p.waves.first_order:
         wave_noise = rng.standard_normal(2) / math.sqrt(dt)
-    return replace(
+    return evolve(
         state,
         current_speed=current,
         drift_force=drift,
@@ -505,7 +500,7 @@ def _env_sample(model: PlantModel, state: PlantState, rng: np.random.Generator) 
 def _sensor_sample(model: PlantModel, state: PlantState, rng: np.random.Generator) -> PlantState:
     n = model.params.noise
     noise = draw_noise(n.position, n.heading, n.velocity, n.yaw_rate, rng)
-    return replace(state, noise=noise, k_sensor=state.k_sensor + 1)
+    return evolve(state, noise=noise, k_sensor=state.k_sensor + 1)
 
 
 def _measured_xy(model: PlantModel, state: PlantState) -> NDArray[np.float64]:
@@ -514,7 +509,12 @@ def _measured_xy(model: PlantModel, state: PlantState) -> NDArray[np.float64]:
 
 def _pose(model: PlantModel, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Pose in {I}, with the first-order wave motion when it is on (heading unwrapped)."""
-    pose = x[_ETA].copy()
+    return np.array(_pose1(model, x.tolist()))
+
+
+def _pose1(model: PlantModel, x: list[float]) -> list[float]:
+    """:func:`_pose` of the state as a list."""
+    pose = x[0:3]
     if model.params.waves.first_order:
         beta = model.params.waves.direction
         pose[0] += math.cos(beta) * x[16]
@@ -546,9 +546,9 @@ def _process_events(model: PlantModel, state: PlantState, rng: np.random.Generat
         state = _sensor_sample(model, state, rng)
     lost = model.gnss_lost(t)
     if lost and state.held_xy is None:
-        state = replace(state, held_xy=_measured_xy(model, state))
+        state = evolve(state, held_xy=_measured_xy(model, state))
     elif not lost and state.held_xy is not None:
-        state = replace(state, held_xy=None)
+        state = evolve(state, held_xy=None)
     return state
 
 
@@ -629,32 +629,33 @@ def step(
             t_next = t_end
         x = _rk4(model, state, state.t, t_next, thrust, angle)
         x[9:12] = map(wrap1, x[9:12])  # the jet angles φ
-        state = _process_events(model, replace(state, t=t_next, x=np.array(x)), rng)
+        state = _process_events(model, evolve(state, t=t_next, x=np.array(x)), rng)
     return state
 
 
 def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
     """Everything the plant publishes at ``state.t``."""
-    x = state.x
-    pose = _pose(model, x)
-    meas = pose + state.noise[:3]
+    x = state.x.tolist()  # on Python floats, element by element as the vector forms
+    pose = _pose1(model, x)
+    noise = state.noise.tolist()
+    meas = [a + n for a, n in zip(pose, noise, strict=False)]  # the first 3 of 6
     gnss_ok = state.held_xy is None
     if state.held_xy is not None:
-        meas[:2] = state.held_xy
+        meas[:2] = state.held_xy.tolist()
     pose[2] = wrap_angle(pose[2])
     meas[2] = wrap_angle(meas[2])
-    velocity = x[_NU].copy()
+    velocity = x[3:6]
     env = (state.current_speed, state.drift_force)
     return PlantOutputs(
-        pose=pose,
-        velocity=velocity,
-        pose_meas=meas,
-        velocity_meas=velocity + state.noise[3:],
+        pose=np.array(pose),
+        velocity=np.array(velocity),
+        pose_meas=np.array(meas),
+        velocity_meas=np.array([v + n for v, n in zip(velocity, noise[3:], strict=True)]),
         gnss_ok=gnss_ok,
-        jet_thrust=x[_J].copy(),
-        jet_angle=x[_PHI].copy(),
-        jet_ok=~model.jets_failed(state.t),
-        tau_c=tau_from_jets(model.B, x[_J], x[_PHI]),
-        tau_env=np.array(_env_load(model, env, state.t, *pose_uv(x), state.gusts)),
-        energy=x[_E].copy(),
+        jet_thrust=np.array(x[6:9]),
+        jet_angle=np.array(x[9:12]),
+        jet_ok=np.array([not failed for failed in model.jets_failed1(state.t)]),
+        tau_c=np.array(jet_load(model.B_rows, x[6:9], x[9:12])),
+        tau_env=np.array(_env_load(model, env, state.t, x[2], x[3], x[4], state.gusts)),
+        energy=np.array(x[12:15]),
     )

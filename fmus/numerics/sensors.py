@@ -17,7 +17,15 @@ def draw_noise(
     paper's "±1 m", "±1°"); velocity and yaw-rate noise are Gaussian with standard deviations
     ``velocity`` [m/s] and ``yaw_rate`` [rad/s]. Draws three uniforms then three normals.
     """
-    bounds = np.array([position, position, heading])
-    uniform = rng.uniform(-1.0, 1.0, size=3) * bounds
-    normal = rng.standard_normal(3) * np.array([velocity, velocity, yaw_rate])
-    return np.concatenate([uniform, normal])
+    u_x, u_y, u_psi = rng.uniform(-1.0, 1.0, size=3).tolist()
+    n_u, n_v, n_r = rng.standard_normal(3).tolist()
+    return np.array(
+        [
+            u_x * position,
+            u_y * position,
+            u_psi * heading,
+            n_u * velocity,
+            n_v * velocity,
+            n_r * yaw_rate,
+        ]
+    )

@@ -122,6 +122,18 @@ class VerenikiPlant(SuiteSlave):
         )
 
     def setup(self, start_time: float) -> None:
+        self._publish_real = self.publisher(
+            ("pose", _POSE),
+            ("velocity", _VEL),
+            ("pose_meas", _POSE),
+            ("velocity_meas", _VEL),
+            ("jet_thrust", JETS),
+            ("jet_angle", JETS),
+            ("tau_c", _LOAD),
+            ("tau_env", _LOAD),
+            ("energy", _ENERGY),
+        )
+        self._publish_bool = self.publisher("gnss_ok", ("jet_ok", JETS), kind=bool)
         params = self.parameters(plant.PlantParams)
         self._model = plant.PlantModel.from_params(params)
         self._rng = np.random.default_rng(params.seed)
@@ -138,16 +150,15 @@ class VerenikiPlant(SuiteSlave):
 
     def _publish(self) -> None:
         out = plant.outputs(self._model, self._state)
-        self.publish_vectors(
-            ("pose", _POSE, out.pose),
-            ("velocity", _VEL, out.velocity),
-            ("pose_meas", _POSE, out.pose_meas),
-            ("velocity_meas", _VEL, out.velocity_meas),
-            ("jet_thrust", JETS, out.jet_thrust),
-            ("jet_angle", JETS, out.jet_angle),
-            ("tau_c", _LOAD, out.tau_c),
-            ("tau_env", _LOAD, out.tau_env),
-            ("energy", _ENERGY, out.energy),
+        self._publish_real(
+            out.pose,
+            out.velocity,
+            out.pose_meas,
+            out.velocity_meas,
+            out.jet_thrust,
+            out.jet_angle,
+            out.tau_c,
+            out.tau_env,
+            out.energy,
         )
-        self.publish({"gnss_ok": bool(out.gnss_ok)})
-        self.publish({f"jet_ok.{j}": bool(ok) for j, ok in zip(JETS, out.jet_ok, strict=True)})
+        self._publish_bool(out.gnss_ok, out.jet_ok)
