@@ -407,10 +407,18 @@ class Execution:
             self.values[name] = get(self.time(self.k))
 
     def _feed(self, name: str) -> None:
-        """Set the connected inputs of ``name`` from the cached outputs: one set per FMI type."""
+        """Set the connected inputs of ``name`` from the cached outputs: one set per FMI type.
+
+        A group whose values are those it was last set to is not set again: an FMI 2.0 slave
+        holds its inputs until they are set (the jets' and the GNSS's Booleans change seldom).
+        """
         values, t = self.values, self.time(self.k)
-        for set_, sources in self._setters.get(name, ()):
-            set_(t, [values[src][i] for src, i in sources])
+        for feed in self._setters.get(name, ()):
+            set_, sources, last = feed
+            new = [values[src][i] for src, i in sources]
+            if new != last:
+                set_(t, new)
+                feed[2] = new
 
     def initialize(self) -> None:
         """Instantiate, set start values, initialize, and make the first transfer."""
@@ -451,8 +459,10 @@ class Execution:
             slave.call("enterInitializationMode", t0)
             slave.set({**sim.initial_values, **self.start_values.get(sim.name, {})}, t0)
         self._getters = {n: self.slaves[n].getter(refs) for n, refs in self._out_refs.items()}
-        self._setters = {
-            target: [(self.slaves[target].setter(t, vrs), sources) for t, vrs, sources in feeds]
+        self._setters: dict[str, list[list[Any]]] = {  # [set, sources, values last set]
+            target: [
+                [self.slaves[target].setter(t, vrs), sources, None] for t, vrs, sources in feeds
+            ]
             for target, feeds in self._feeds.items()
         }
         self._steppers = {n: slave.stepper() for n, slave in self.slaves.items()}
@@ -475,6 +485,8 @@ class Execution:
         while self.events and self.events[0].time <= t + 1e-9 * max(1.0, abs(t)):
             event = self.events.pop(0)
             self.slaves[event.instance].set({event.variable: event.value}, t)
+            for feed in self._setters.get(event.instance, ()):
+                feed[2] = None  # set by hand: the connected inputs are set again at the next feed
             if event.instance in self._watched:  # a watched input: seen before its next step
                 self._outputs(event.instance)
 

@@ -171,6 +171,29 @@ def test_events_set_inputs_at_their_time(toy_dir: Path, tmp_path: Path) -> None:
     assert np.all(rows[rows[:, 0] < 0.55, 1] == 0.0)
 
 
+def test_an_unchanged_input_is_not_set_again_but_an_event_rearms_it(
+    toy_dir: Path, tmp_path: Path
+) -> None:
+    # g1.y is constant (its u is unconnected, 0), so the master sets g2.u once and then skips
+    # it. An event writes 2 into g2.u at 0.5 s: the connection must win again at that step's
+    # feed, exactly as when every input is set at every step (the skip is re-armed).
+    for fmu in sorted(toy_dir.glob("*.fmu")):
+        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    sims = [("g1", "ToyGain.fmu", None), ("g2", "ToyGain.fmu", None)]
+    system = _system(tmp_path / "two.xml", sims, [("g1", "y", "g2", "u")], {"g2": {"k": 5.0}})
+    result = _run(
+        tmp_path,
+        system=str(system),
+        step=H,
+        duration=1.0,
+        events=[[0.5, "g2", "u", 2.0]],
+        record={"g2": ["u", "y"]},
+    )
+    rows = np.array(result["rows"])
+    assert len(rows) == round(1.0 / H) + 1
+    assert np.all(rows[:, 1:] == 0.0), rows[rows[:, 2] != 0.0]
+
+
 def test_a_failing_fmu_is_reported_with_instance_time_call_status_log(
     fmu_dir: Path, tmp_path: Path
 ) -> None:
