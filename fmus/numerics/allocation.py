@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, Problem
+from .errors import InputError, Problem, all_finite
 from .geometry import control_matrix, jet_load
 from .kinematics import wrap_angle
 from .parameters import JETS, ParamSet, group, param, specs
@@ -375,7 +375,7 @@ _INPUT_NAMES = (
 def check_inputs(inputs: AllocatorInputs) -> None:
     """Raise :class:`InputError` naming every non-finite input (``tau_cmd.Fx``, ``pose_meas.x``)."""
     values = (inputs.tau_cmd, inputs.pose, inputs.reference, inputs.jet_angle)
-    if all(map(math.isfinite, np.concatenate(values).tolist())):  # the common case, fast
+    if all_finite(values):  # the common case, fast
         return
     problems = [
         Problem(f"{prefix}.{axis}", float(v), "must be finite")

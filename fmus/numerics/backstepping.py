@@ -25,7 +25,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, Problem
+from .errors import InputError, Problem, all_finite
 from .geometry import column_positions
 from .hydrodynamics import (
     coriolis,
@@ -374,7 +374,7 @@ class ControllerInputs:
 
     def check(self) -> None:
         """Raise :class:`InputError` naming every non-finite input."""
-        if np.isfinite(np.concatenate(self.vectors())).all():  # the common case, fast
+        if all_finite(self.vectors()):  # the common case, fast
             return
         problems = [
             Problem(name, value, "must be finite")
@@ -401,7 +401,7 @@ class ControllerOutputs:
     def finite(self) -> bool:
         """Every output is finite."""
         vectors = (self.tau_cmd, self.error, self.estimate)
-        return math.isfinite(self.lyapunov) and bool(np.isfinite(np.concatenate(vectors)).all())
+        return math.isfinite(self.lyapunov) and all_finite(vectors)
 
 
 StateT = TypeVar("StateT")

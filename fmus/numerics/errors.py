@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["InputError", "ParameterError", "Problem"]
+__all__ = ["InputError", "ParameterError", "Problem", "all_finite"]
 
 
 @dataclass(frozen=True)
@@ -41,3 +44,16 @@ class InputError(ValueError):
 
     def __reduce__(self) -> tuple[type, tuple[list[Problem], str]]:
         return type(self), (self.problems, self.kind)
+
+
+def all_finite(vectors: Iterable[Any]) -> bool:
+    """Every element of every vector (an array or a sequence of floats) is finite.
+
+    Per vector, one sum answers for the common case; only a sum that is not finite (a NaN, an
+    inf, or finite values that overflow when added) looks at the elements.
+    """
+    for vector in vectors:
+        values = vector.tolist() if hasattr(vector, "tolist") else list(vector)
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            return False
+    return True

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
-from .errors import InputError, Problem
+from .errors import InputError, Problem, all_finite
 from .geometry import column_positions, control_matrix, jet_load
 from .hydrodynamics import drag_load, mass_diagonal
 from .jets import angle_rate1, thrust_rate1, wrap1, wrap_array
@@ -619,7 +619,7 @@ def step(
     """
     thrust = np.asarray(thrust_cmd, dtype=float).tolist()
     angle = np.asarray(angle_cmd, dtype=float).tolist()
-    if not all(map(math.isfinite, thrust + angle)):
+    if not all_finite((thrust, angle)):
         check_commands(thrust_cmd, angle_cmd)
     if t_end < state.t - _EPS_T:
         raise ValueError(f"t_end = {t_end} is before the state's time {state.t}")

@@ -12,8 +12,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
-from fmus.numerics.errors import InputError, ParameterError, Problem
+from fmus.numerics.errors import InputError, ParameterError, Problem, all_finite
 from fmus.numerics.parameters import from_flat
 from fmus.numerics.plant import PlantModel, PlantParams, initial_state, step
 
@@ -230,3 +232,18 @@ def test_errors_survive_pickling() -> None:
         assert type(back) is type(err)
         assert back.problems == err.problems
         assert str(back) == str(err)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    vectors=st.lists(
+        st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=4),
+        max_size=5,
+    )
+)
+@example(vectors=[[1e308, 1e308, -1e308]])  # finite values whose sum overflows: still finite
+@example(vectors=[[math.inf, -math.inf]])  # a sum of nan from infinities: not finite
+def test_all_finite_is_exact_whatever_the_sums(vectors: list[list[float]]) -> None:
+    expected = all(math.isfinite(v) for vec in vectors for v in vec)
+    assert all_finite(vectors) is expected
+    assert all_finite([np.array(vec, dtype=float) for vec in vectors]) is expected
