@@ -21,7 +21,9 @@ median wall time, macro steps per second, the real-time factor, the throughput r
 fmpy master, the wall time relative to the floor, the peak resident memory of the engine's
 process, and the final x, a check that every engine ran the same system (the Gauss–Seidel
 engines agree with the floor, the Jacobi ones with each other). Then how the fmpy master's wall
-time grows with the duration (``--growth``).
+time grows with the duration (``--growth``), and where a macro step of the floor goes: the
+microseconds per step in the plant's step, its outputs, the controller, the allocator and the
+loop itself, on paper-b (``--no-parts`` skips it).
 
 Needs the FMUs built (``python build_fmus.py``), and libcosimpy and ecospy (the test extras;
 ecos needs Debian's libtbb12) for their rows — a missing engine is reported, not fatal.
@@ -143,8 +145,51 @@ def _floor(scenario_name: str, duration: float) -> tuple[float, float]:
     return float(result.pose[-1, 0]), time.perf_counter() - start
 
 
+# The numerics a macro step of the floor calls, in order: (module, function, label).
+PARTS = (
+    ("plant", "step", "plant step (RK4, events)"),
+    ("plant", "outputs", "plant outputs"),
+    ("backstepping", "control_step", "controller"),
+    ("allocation", "step", "allocator"),
+)
+
+
+def _parts(scenario_name: str, duration: float) -> dict[str, float]:
+    """Total seconds in each of :data:`PARTS` over one floor run, and the whole run's."""
+    import importlib  # noqa: PLC0415
+
+    from fmus.numerics import closed_loop  # noqa: PLC0415
+    from orchestrator.run import start_values  # noqa: PLC0415
+    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+
+    spent: dict[str, float] = {}
+
+    def timed(label: str, function: Any) -> Any:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.perf_counter() - start
+
+        return run
+
+    for module, name, label in PARTS:  # the loop calls them through their modules
+        owner = importlib.import_module(f"fmus.numerics.{module}")
+        setattr(owner, name, timed(label, getattr(owner, name)))
+    scenario = load_scenario(scenario_name, overrides={"duration": duration})
+    values = start_values(scenario)
+    start = time.perf_counter()
+    closed_loop.simulate_values(values, duration, scenario.step, scenario.target)
+    spent["whole loop"] = time.perf_counter() - start
+    return spent
+
+
 def _engine(args: argparse.Namespace) -> None:
     """Time one engine once, in this process, and print a JSON line."""
+    if args.engine == "parts":
+        print(json.dumps(_parts(args.scenario, args.duration)))
+        return
     if args.engine.startswith("fmpy"):
         algorithm = "jacobi" if "Jacobi" in args.engine else "gauss-seidel"
         x, wall = _fmpy(args.scenario, args.duration, algorithm, "recorded" in args.engine)
@@ -166,10 +211,12 @@ def _time(engine: str, scenario: str, duration: float, export: Path, step: float
     command += ["--duration", repr(duration), "--export", str(export), "--step", repr(step)]
     proc = subprocess.run(command, capture_output=True, text=True, check=False)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
-    if proc.returncode != 0 or not lines:
-        reason = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
-        return {"error": reason[:200]}
+    reason = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1][:200]
+    if not lines:
+        return {"error": reason}
     result: dict[str, Any] = json.loads(lines[-1])
+    if proc.returncode != 0:  # the run completed and was timed; its process died after
+        result["exit_error"] = reason
     return result
 
 
@@ -238,6 +285,12 @@ def _scenario_rows(scenario: str, duration: float, repeat: int, tmp: Path) -> st
                 f"{results[0]['x']:.9f}",
             ]
         )
+    notes = [
+        f"- {engine}: {sum('exit_error' in r for r in results)} of {len(results)} processes"
+        f" ended abnormally after their timed run had completed ({_first_exit_error(results)})"
+        for engine, results in runs.items()
+        if engine in median and any("exit_error" in r for r in results)
+    ]
     header = [
         "engine",
         "wall [s]",
@@ -251,7 +304,13 @@ def _scenario_rows(scenario: str, duration: float, repeat: int, tmp: Path) -> st
     width = max(len(r) for r in rows)
     rows = [r + [""] * (width - len(r)) for r in rows]
     title = f"{scenario}, {duration:g} s, {steps} macro steps of {step:g} s, median of {repeat}"
-    return f"{title}\n\n{_table(rows, header)}\n"
+    footer = "".join(f"\n{note}" for note in notes)
+    return f"{title}\n\n{_table(rows, header)}\n{footer}"
+
+
+def _first_exit_error(results: list[dict[str, Any]]) -> str:
+    """The first abnormal end among ``results``."""
+    return next(str(r["exit_error"]) for r in results if "exit_error" in r)
 
 
 def _growth(scenario: str, durations: list[float], tmp: Path) -> str:
@@ -273,6 +332,33 @@ def _growth(scenario: str, durations: list[float], tmp: Path) -> str:
     return f"fmpy GS, {scenario}: wall time against duration\n\n{_table(rows, header)}\n"
 
 
+def _parts_table(scenario: str, duration: float, step: float) -> str:
+    """Where a macro step of the floor goes: microseconds per step in each part."""
+    result = _time("parts", scenario, duration, Path(), step)
+    if "error" in result:
+        return f"parts: not run: {result['error']}\n"
+    steps = round(duration / step)
+    whole = result["whole loop"]
+    rows = [
+        [label, f"{1e6 * result[label] / steps:.0f}", f"{100 * result[label] / whole:.0f} %"]
+        for _, _, label in PARTS
+    ]
+    rest = whole - sum(result[label] for _, _, label in PARTS)
+    rows.append(
+        [
+            "the loop itself (inputs, recording)",
+            f"{1e6 * rest / steps:.0f}",
+            f"{100 * rest / whole:.0f} %",
+        ]
+    )
+    rows.append(["whole macro step", f"{1e6 * whole / steps:.0f}", "100 %"])
+    header = ["part of the floor's macro step", "µs per step", "share"]
+    title = (
+        f"floor, {scenario}, {duration:g} s: the numerics per macro step (timers add ≈ 1 µs each)"
+    )
+    return f"{title}\n\n{_table(rows, header)}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -289,6 +375,12 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=[107.0, 600.0, 3600.0],
         help="durations for the growth table, on paper-b (none: skip it)",
+    )
+    parser.add_argument(
+        "--no-parts",
+        dest="parts",
+        action="store_false",
+        help="skip the table of where the floor's macro step goes (paper-b)",
     )
     parser.add_argument("--engine", help=argparse.SUPPRESS)
     parser.add_argument("--scenario", help=argparse.SUPPRESS)
@@ -307,6 +399,8 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.flush()
         if args.growth:
             print(_growth("paper-b", args.growth, Path(tmp)))
+        if args.parts:
+            print(_parts_table("paper-b", 107.0, 0.05))
     return 0
 
 

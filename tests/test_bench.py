@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "paper-b=3",
-         "--repeat", "1", "--growth"],
+         "--repeat", "1", "--growth", "--no-parts"],
         cwd=ROOT,
         env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
         capture_output=True,
@@ -43,3 +43,26 @@ def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
         assert final_x[engine] == pytest.approx(final_x["fmpy Jacobi"], abs=1e-9)
     assert final_x["fmpy Jacobi"] != pytest.approx(final_x["fmpy GS"], abs=1e-6)  # it is Jacobi
     assert all(float(cells[0]) > 0 for cells in rows.values())  # a wall time in every row
+
+
+def test_bench_says_where_the_floors_macro_step_goes() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "--growth"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = {
+        cells[0]: (float(cells[1]), float(cells[2].rstrip(" %")))
+        for line in proc.stdout.splitlines()
+        if line.startswith("| ") and not line.startswith("| part")
+        for cells in [[c.strip() for c in line.strip("|").split("|")]]
+    }
+    parts = [p for p in rows if p != "whole macro step"]
+    assert len(parts) == 5, proc.stdout
+    assert all(us > 0.0 for us, _ in rows.values())
+    assert sum(rows[p][0] for p in parts) == pytest.approx(rows["whole macro step"][0], abs=3)
+    assert sum(rows[p][1] for p in parts) == pytest.approx(100.0, abs=3)
