@@ -16,26 +16,29 @@ from .conftest import ROOT
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
 
-def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
+def _bench(*args: str, fmu_dir: Path | None = None) -> tuple[str, dict[str, list[str]]]:
+    """``vereniki-cosim bench ARGS`` in a fresh interpreter: its output and its table rows."""
+    env = {**os.environ, **({"VERENIKI_FMU_DIR": str(fmu_dir)} if fmu_dir else {})}
     proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "paper-b=3",
-         "--repeat", "1", "--growth", "--no-parts"],
-        cwd=ROOT,
-        env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
+        [sys.executable, "-m", "orchestrator", "bench", *args],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = {
         cells[0]: cells[1:]
         for line in proc.stdout.splitlines()
-        if line.startswith("| ") and not line.startswith("| engine")
+        if line.startswith("| ") and not line.startswith(("| engine", "| part"))
         for cells in [[c.strip() for c in line.strip("|").split("|")]]
     }
+    return proc.stdout, rows
+
+
+def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
+    stdout, rows = _bench(
+        "--scenarios", "paper-b=3", "--repeat", "1", "--growth", "--no-parts", fmu_dir=fmu_dir
+    )
     engines = ["fmpy GS", "fmpy GS, all recorded", "fmpy Jacobi", "libcosim", "ecos", "floor"]
-    assert list(rows) == engines, proc.stdout
+    assert list(rows) == engines, stdout
     final_x = {engine: float(cells[-1]) for engine, cells in rows.items()}
     for engine in ("fmpy GS", "fmpy GS, all recorded"):
         assert final_x[engine] == pytest.approx(final_x["floor"], abs=1e-9)
@@ -46,23 +49,10 @@ def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
 
 
 def test_bench_says_where_the_floors_macro_step_goes() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "--growth"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    rows = {
-        cells[0]: (float(cells[1]), float(cells[2].rstrip(" %")))
-        for line in proc.stdout.splitlines()
-        if line.startswith("| ") and not line.startswith("| part")
-        for cells in [[c.strip() for c in line.strip("|").split("|")]]
-    }
+    stdout, table = _bench("--scenarios", "--growth")
+    rows = {part: (float(us), float(share.rstrip(" %"))) for part, (us, share) in table.items()}
     parts = [p for p in rows if p != "whole macro step"]
-    assert len(parts) == 5, proc.stdout
+    assert len(parts) == 5, stdout
     assert all(us > 0.0 for us, _ in rows.values())
     assert sum(rows[p][0] for p in parts) == pytest.approx(rows["whole macro step"][0], abs=3)
     assert sum(rows[p][1] for p in parts) == pytest.approx(100.0, abs=3)
