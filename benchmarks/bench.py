@@ -185,8 +185,17 @@ def _parts(scenario_name: str, duration: float) -> dict[str, float]:
     return spent
 
 
-def _engine(args: argparse.Namespace) -> None:
-    """Time one engine once, in this process, and print a JSON line."""
+def _engine(args: argparse.Namespace) -> int:
+    """Time one engine once, in this process, and print a JSON line (its error, if it failed)."""
+    try:
+        _run_engine(args)
+    except Exception as err:  # the driver shows why this engine did not run
+        print(json.dumps({"error": " ".join(f"{type(err).__name__}: {err}".split())}))
+        return 1
+    return 0
+
+
+def _run_engine(args: argparse.Namespace) -> None:
     if args.engine == "parts":
         print(json.dumps(_parts(args.scenario, args.duration)))
         return
@@ -215,7 +224,7 @@ def _time(engine: str, scenario: str, duration: float, export: Path, step: float
     if not lines:
         return {"error": reason}
     result: dict[str, Any] = json.loads(lines[-1])
-    if proc.returncode != 0:  # the run completed and was timed; its process died after
+    if proc.returncode != 0 and "error" not in result:  # timed, then its process died
         result["exit_error"] = reason
     return result
 
@@ -359,6 +368,18 @@ def _parts_table(scenario: str, duration: float, step: float) -> str:
     return f"{title}\n\n{_table(rows, header)}\n"
 
 
+def _unloadable(scenarios: list[str]) -> str | None:
+    """The first scenario that cannot run (unknown, FMUs not built, ...): its whole error."""
+    from orchestrator.scenario import ScenarioError, load_scenario  # noqa: PLC0415
+
+    for name in dict.fromkeys(scenarios):
+        try:
+            load_scenario(name)
+        except ScenarioError as err:
+            return str(err)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -389,8 +410,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--step", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.engine:
-        _engine(args)
-        return 0
+        return _engine(args)
+    problem = _unloadable([spec.partition("=")[0] for spec in args.scenarios] + ["paper-b"])
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     print(f"machine: {_machine()}\n")
     with tempfile.TemporaryDirectory(prefix="vereniki_bench_") as tmp:
         for spec in args.scenarios:

@@ -216,11 +216,16 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
     by_name = {s.name: s for s in simulators}
     known = {s.name: {v.name: v for v in s.model.modelVariables} for s in simulators}
 
+    def unknown(sim: str | None, what: str) -> None:
+        """Report an unknown simulator once, and not at all if its FMU was missing."""
+        said = (f"simulator {sim}:", f"unknown simulator {sim}")
+        if not any(p.startswith(said[0]) or p.endswith(said[1]) for p in problems):
+            problems.append(f"{what}: unknown simulator {sim}")
+
     def endpoint(e: Any, what: str) -> tuple[str, str] | None:
         sim, var = e.get("simulator"), e.get("name")
         if sim not in known:
-            if not any(p.startswith(f"simulator {sim}:") for p in problems):
-                problems.append(f"{what}: unknown simulator {sim}")
+            unknown(sim, what)
             return None
         if var not in known[sim]:
             problems.append(f"{what}: {sim} has no variable {var}")
@@ -240,7 +245,7 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
         for g in conn.iter(f"{_Q}VariableGroup"):
             sim, name = g.get("simulator"), g.get("name")
             if sim not in by_name:
-                problems.append(f"VariableGroupConnection: unknown simulator {sim}")
+                unknown(sim, "VariableGroupConnection")
                 continue
             fmu = by_name[sim].source
             osp = fmu.with_name(f"{by_name[sim].model.modelName}_OspModelDescription.xml")

@@ -4,6 +4,7 @@ each other (the timings themselves are the benchmark's output, not asserted)."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -48,11 +49,34 @@ def test_bench_times_every_engine_on_the_same_system(fmu_dir: Path) -> None:
     assert all(float(cells[0]) > 0 for cells in rows.values())  # a wall time in every row
 
 
-def test_bench_says_where_the_floors_macro_step_goes() -> None:
-    stdout, table = _bench("--scenarios", "--growth")
+def test_bench_says_where_the_floors_macro_step_goes(fmu_dir: Path) -> None:
+    stdout, table = _bench("--scenarios", "--growth", fmu_dir=fmu_dir)
     rows = {part: (float(us), float(share.rstrip(" %"))) for part, (us, share) in table.items()}
     parts = [p for p in rows if p != "whole macro step"]
     assert len(parts) == 5, stdout
     assert all(us > 0.0 for us, _ in rows.values())
     assert sum(rows[p][0] for p in parts) == pytest.approx(rows["whole macro step"][0], abs=3)
     assert sum(rows[p][1] for p in parts) == pytest.approx(100.0, abs=3)
+
+
+def test_bench_without_the_fmus_says_to_build_them(tmp_path: Path) -> None:
+    env = {**os.environ, "VERENIKI_FMU_DIR": str(tmp_path)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "bench", "--scenarios", "paper-b=1", "--growth"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stdout
+    assert "VerenikiPlant.fmu not found" in proc.stderr
+    assert "run `python build_fmus.py`" in proc.stderr
+    assert proc.stdout == ""  # no table of rows that did not run
+
+
+def test_an_engine_that_fails_says_why_in_its_result() -> None:
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench.py"), "--engine", "floor",
+         "--scenario", "paper-z", "--duration", "1", "--export", ".", "--step", "0.05"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 1
+    error = json.loads(proc.stdout.splitlines()[-1])["error"]
+    assert error.startswith("ScenarioError: scenario paper-z: 1 problem(s): - no such file")
