@@ -25,6 +25,11 @@ time grows with the duration (``--growth``), and where a macro step of the floor
 microseconds per step in the plant's step, its outputs, the controller, the allocator and the
 loop itself, on paper-b (``--no-parts`` skips it).
 
+``--cpus 0`` runs every engine on one CPU. It matters for libcosim and ecos: they step the FMUs
+on worker threads, and with Python FMUs those threads pass the interpreter's lock to each other
+every call; across two cores each pass is a cross-core wake-up, on one core it is not. The fmpy
+master and the floor are single-threaded and do not care.
+
 Needs the FMUs built (``python build_fmus.py``), and libcosimpy and ecospy (the test extras;
 ecos needs Debian's libtbb12) for their rows — a missing engine is reported, not fatal.
 """
@@ -33,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -107,7 +113,6 @@ def _libcosim(export: Path, duration: float) -> tuple[float, float]:
 
 
 def _ecos(export: Path, duration: float, step: float) -> tuple[float, float]:
-    import os  # noqa: PLC0415
     import re  # noqa: PLC0415
     import zipfile  # noqa: PLC0415
 
@@ -239,7 +244,6 @@ def _export(scenario: str, duration: float, dest: Path) -> float:
 
 
 def _machine() -> str:
-    import os  # noqa: PLC0415
     import platform  # noqa: PLC0415
 
     cpu = "unknown CPU"
@@ -322,23 +326,25 @@ def _first_exit_error(results: list[dict[str, Any]]) -> str:
     return next(str(r["exit_error"]) for r in results if "exit_error" in r)
 
 
-def _growth(scenario: str, durations: list[float], tmp: Path) -> str:
-    """Wall time against duration: constant marginal cost (Δwall/Δduration) = linear growth;
-    the intercept is instantiation and initialisation."""
+def _growth(scenario: str, durations: list[float], repeat: int, tmp: Path) -> str:
+    """Wall time (median of ``repeat``) against duration: constant marginal cost
+    (Δwall/Δduration) = linear growth; the intercept is instantiation and initialisation."""
     rows, previous = [], None
     for duration in sorted(durations):
-        result = _time("fmpy GS", scenario, duration, tmp, 0.05)
-        if "wall" not in result:
-            rows.append([f"{duration:g}", "failed: " + result["error"], "", ""])
+        results = [_time("fmpy GS", scenario, duration, tmp, 0.05) for _ in range(repeat)]
+        failed = [r for r in results if "wall" not in r]
+        if failed:
+            rows.append([f"{duration:g}", "failed: " + failed[0]["error"], "", ""])
             continue
-        wall = result["wall"]
+        wall = statistics.median(r["wall"] for r in results)
         marginal = "-"
         if previous is not None:
             marginal = f"{1e3 * (wall - previous[1]) / (duration - previous[0]):.2f}"
         rows.append([f"{duration:g}", f"{wall:.2f}", f"{1e3 * wall / duration:.2f}", marginal])
         previous = (duration, wall)
     header = ["duration [s]", "wall [s]", "wall per simulated s [ms]", "marginal [ms per s]"]
-    return f"fmpy GS, {scenario}: wall time against duration\n\n{_table(rows, header)}\n"
+    title = f"fmpy GS, {scenario}: wall time against duration, median of {repeat}"
+    return f"{title}\n\n{_table(rows, header)}\n"
 
 
 def _parts_table(scenario: str, duration: float, step: float) -> str:
@@ -366,6 +372,20 @@ def _parts_table(scenario: str, duration: float, step: float) -> str:
         f"floor, {scenario}, {duration:g} s: the numerics per macro step (timers add ≈ 1 µs each)"
     )
     return f"{title}\n\n{_table(rows, header)}\n"
+
+
+def _cpu_set(text: str) -> set[int]:
+    """``--cpus 0,1`` → {0, 1}, each CPU one this process may run on."""
+    try:
+        cpus = {int(c) for c in text.split(",")}
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a list of CPU numbers: {text!r}") from None
+    allowed = os.sched_getaffinity(0)
+    if not cpus <= allowed:
+        raise argparse.ArgumentTypeError(
+            f"CPU {sorted(cpus - allowed)} not available (this process may use {sorted(allowed)})"
+        )
+    return cpus
 
 
 def _unloadable(scenarios: list[str]) -> str | None:
@@ -403,6 +423,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_false",
         help="skip the table of where the floor's macro step goes (paper-b)",
     )
+    parser.add_argument(
+        "--cpus",
+        type=_cpu_set,
+        metavar="LIST",
+        help="run every engine on these CPUs only, e.g. 0 or 0,1 (Linux; children inherit it)",
+    )
     parser.add_argument("--engine", help=argparse.SUPPRESS)
     parser.add_argument("--scenario", help=argparse.SUPPRESS)
     parser.add_argument("--duration", type=float, help=argparse.SUPPRESS)
@@ -415,14 +441,18 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return 2
-    print(f"machine: {_machine()}\n")
+    pinned = ""
+    if args.cpus:
+        os.sched_setaffinity(0, args.cpus)
+        pinned = f", every engine pinned to CPU {','.join(map(str, sorted(args.cpus)))}"
+    print(f"machine: {_machine()}{pinned}\n")
     with tempfile.TemporaryDirectory(prefix="vereniki_bench_") as tmp:
         for spec in args.scenarios:
             name, _, seconds = spec.partition("=")
             print(_scenario_rows(name, float(seconds or 107), args.repeat, Path(tmp)))
             sys.stdout.flush()
         if args.growth:
-            print(_growth("paper-b", args.growth, Path(tmp)))
+            print(_growth("paper-b", args.growth, args.repeat, Path(tmp)))
         if args.parts:
             print(_parts_table("paper-b", 107.0, 0.05))
     return 0

@@ -80,3 +80,25 @@ def test_an_engine_that_fails_says_why_in_its_result() -> None:
     assert proc.returncode == 1
     error = json.loads(proc.stdout.splitlines()[-1])["error"]
     assert error.startswith("ScenarioError: scenario paper-z: 1 problem(s): - no such file")
+
+
+def test_bench_pins_every_engine_to_the_cpus_asked(fmu_dir: Path) -> None:
+    stdout, rows = _bench(
+        "--scenarios", "paper-b=1", "--repeat", "1", "--growth", "--no-parts", "--cpus", "0",
+        fmu_dir=fmu_dir,
+    )  # fmt: skip
+    assert "every engine pinned to CPU 0" in stdout.splitlines()[0]
+    assert all(float(cells[0]) > 0 for cells in rows.values()), stdout
+
+
+@pytest.mark.parametrize(
+    ("cpus", "message"),
+    [("x", "not a list of CPU numbers: 'x'"), ("4096", "CPU [4096] not available")],
+)
+def test_bench_refuses_cpus_it_cannot_use(cpus: str, message: str) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", "bench", "--cpus", cpus],
+        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert message in proc.stderr
