@@ -4,6 +4,10 @@
 Runs the same small sweep (paper-a, ``--cases`` seeds, ``--duration`` s each) twice — one case
 after another, then on ``--workers`` Dask worker processes — and prints the throughput of each
 and the speed-up (the target on 2 cores: ≥ 1.7×). Needs the FMUs built (``python build_fmus.py``).
+
+The default, 32 cases, is a sweep long enough for the LocalCluster's start and shut-down
+(≈ 0.75 s measured) to weigh on it as little as on a real sweep (Table II: 600 cases): a case of
+107 s takes ≈ 1.1 s, and 16 cases on 2 workers take only ≈ 10 s.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from orchestrator.sweep import load_sweep, run_sweep
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=16, help="number of cases (seeds)")
+    parser.add_argument("--cases", type=int, default=32, help="number of cases (seeds)")
     parser.add_argument("--duration", type=float, default=107.0, help="simulated seconds per case")
     parser.add_argument("--workers", type=int, default=2, help="Dask worker processes")
     args = parser.parse_args()
