@@ -39,7 +39,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DEST = HERE.parent / "build" / "fmus"
 
 # The code every FMU carries besides its own wrapper folder (build-time modules stay out).
-RUNTIME = ("numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/units.py")
+RUNTIME = ("numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/teardown.py", "fmi/units.py")
 # pythonfmu 0.7's fmi2Instantiate (findClass) re-executes the entry module with the module's
 # dict as globals, then Py_DECREFs that borrowed dict: one reference lost per instance. With no
 # functions holding it, the dict is freed at the second instance in a process and the host

@@ -25,6 +25,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from ..numerics.errors import InputError, ParameterError
 from ..numerics.parameters import ParamSet, from_flat, specs
+from .teardown import guard_exit
 from .units import UNITS, unit_definitions
 
 __all__ = ["SuiteSlave", "UnitReal", "Var", "vector_vars"]
@@ -128,6 +129,7 @@ class SuiteSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        guard_exit(self.resources, str(self.modelName))  # pythonfmu's exit fault: see teardown
         self.values: dict[str, Any] = {}
         self._names: dict[type, dict[int, str]] = {float: {}, int: {}, bool: {}}
         self._failed = False
