@@ -437,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.engine:
         return _engine(args)
-    problem = _unloadable([spec.partition("=")[0] for spec in args.scenarios] + ["paper-b"])
+    needed = [spec.partition("=")[0] for spec in args.scenarios]
+    problem = _unloadable(needed + (["paper-b"] if args.growth or args.parts else []))
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return 2

@@ -193,6 +193,7 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
         return None if element is None else float(element.text)
 
     simulators: list[Simulator] = []
+    reported: set[str | None] = set()  # simulators already named in a problem
     for element in root.iter(f"{_Q}Simulator"):
         name, source = element.get("name"), element.get("source")
         fmu = _find_fmu(source, path.parent, fmu_dirs)
@@ -202,6 +203,7 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
                 f"simulator {name}: FMU {source} not found (looked in {looked}); "
                 "run `python build_fmus.py` to build the suite's FMUs"
             )
+            reported.add(name)
             continue
         step = element.get("stepSize")
         simulators.append(
@@ -218,8 +220,8 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
 
     def unknown(sim: str | None, what: str) -> None:
         """Report an unknown simulator once, and not at all if its FMU was missing."""
-        said = (f"simulator {sim}:", f"unknown simulator {sim}")
-        if not any(p.startswith(said[0]) or p.endswith(said[1]) for p in problems):
+        if sim not in reported:
+            reported.add(sim)
             problems.append(f"{what}: unknown simulator {sim}")
 
     def endpoint(e: Any, what: str) -> tuple[str, str] | None:

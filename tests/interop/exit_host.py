@@ -1,6 +1,6 @@
 """A plain fmpy host that ends normally: load one FMU, step it, free it, exit with status 0.
 
-    python exit_host.py FMU [--steps N]
+    python exit_host.py FMU
 
 Prints one JSON line: whether the FMU's binary was guarded against pythonfmu's fault at exit
 (``fmus.fmi.teardown``), read from the FMU's own copy of that module in this interpreter.
@@ -20,7 +20,6 @@ from fmpy.fmi2 import FMU2Slave
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("fmu")
-    parser.add_argument("--steps", type=int, default=3)
     args = parser.parse_args()
     model = read_model_description(args.fmu)
     slave = FMU2Slave(
@@ -33,7 +32,7 @@ def main() -> int:
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
     slave.exitInitializationMode()
-    for k in range(args.steps):
+    for k in range(3):
         slave.doStep(k * 0.05, 0.05)
     guarded = sorted(
         path
