@@ -196,6 +196,12 @@ class PlantParams(ParamSet):
     waves: WavesParams = group(WavesParams, "waves")
     noise: NoiseParams = group(NoiseParams, "sensor noise")
     gnss_dropout: DropoutParams = group(DropoutParams, "GNSS dropout")
+    sea_rotation: float = param(
+        0.0,
+        unit="rad",
+        display_unit="deg",
+        doc="turns the wind, current and wave directions together by this angle (0 = as given)",
+    )
     sensor_period: float = param(0.1, unit="s", gt=0.0, doc="sampling period of the sensor noise")
     environment_period: float = param(
         0.1, unit="s", gt=0.0, doc="sampling period of the current, drift and wave noise"
@@ -258,6 +264,9 @@ class PlantModel:
     position_rows: list[list[float]]  # positions.tolist(), for the derivative
     B_rows: list[list[float]]  # B.tolist()
     nozzle_factor: float  # √(2ρA_n) of the propulsion energy
+    wind_direction: float  # [rad] wind.direction + sea_rotation
+    current_direction: float  # [rad] current.direction + sea_rotation
+    wave_direction: float  # [rad] waves.direction + sea_rotation
 
     @classmethod
     def from_params(cls, params: PlantParams) -> PlantModel:
@@ -281,6 +290,9 @@ class PlantModel:
             position_rows=positions.tolist(),
             B_rows=B.tolist(),
             nozzle_factor=math.sqrt(2.0 * params.water_density * params.nozzle_area),
+            wind_direction=params.wind.direction + params.sea_rotation,
+            current_direction=params.current.direction + params.sea_rotation,
+            wave_direction=params.waves.direction + params.sea_rotation,
         )
 
     def jets_failed(self, t: float) -> NDArray[np.bool_]:
@@ -334,6 +346,8 @@ class PlantOutputs:
     tau_c: NDArray[np.float64]
     tau_env: NDArray[np.float64]
     energy: NDArray[np.float64]  # thrust_squared [N²·s], thrust_impulse [N·s], propulsion [J]
+    sea: NDArray[np.float64]  # wind speed [m/s] and direction [rad], current speed [m/s] and
+    # direction [rad], wave-drift force [N] and direction [rad]: the disturbances (Fig. 4)
 
 
 # ---------------------------------------------------------------- dynamics
@@ -360,9 +374,9 @@ def _env_load(
     w = model.params.wind
     speed = w.speed + (gusts(t) if w.gusts else 0.0)
     wx, wy, wn = wind_load(
-        speed, w.direction, psi, u, v, w.air_density, w.C_w, w.area, w.C_N, w.moment_arm
+        speed, model.wind_direction, psi, u, v, w.air_density, w.C_w, w.area, w.C_N, w.moment_arm
     ).tolist()
-    drift, ang = env[1], model.params.waves.direction - psi
+    drift, ang = env[1], model.wave_direction - psi
     return wx + drift * math.cos(ang), wy + drift * math.sin(ang), wn
 
 
@@ -387,7 +401,7 @@ def _derivative(
     _, _, psi, u, v, r = x[:6]
     thrust, angle = x[6:9], x[9:12]
     c, s = math.cos(psi), math.sin(psi)
-    ang_c = p.current.direction - psi
+    ang_c = model.current_direction - psi
     u_c, v_c = env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)
     fx, fy, n = drag_load(p.drag, model.position_rows, u, v, r, u_c, v_c)
     ex, ey, en = _env_load(model, env, t, psi, u, v, gusts)
@@ -516,7 +530,7 @@ def _pose1(model: PlantModel, x: list[float]) -> list[float]:
     """:func:`_pose` of the state as a list."""
     pose = x[0:3]
     if model.params.waves.first_order:
-        beta = model.params.waves.direction
+        beta = model.wave_direction
         pose[0] += math.cos(beta) * x[16]
         pose[1] += math.sin(beta) * x[16]
         pose[2] += x[18]
@@ -658,4 +672,20 @@ def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
         tau_c=np.array(jet_load(model.B_rows, x[6:9], x[9:12])),
         tau_env=np.array(_env_load(model, env, state.t, x[2], x[3], x[4], state.gusts)),
         energy=np.array(x[12:15]),
+        sea=np.array(_sea(model, state)),
     )
+
+
+def _sea(model: PlantModel, state: PlantState) -> list[float]:
+    """The sea at ``state.t``: wind speed (mean + gust) and direction, current speed and
+    direction, wave-drift force and direction (directions toward, in {I})."""
+    w = model.params.wind
+    wind = w.speed + (state.gusts(state.t) if w.gusts else 0.0)
+    return [
+        wind,
+        model.wind_direction,
+        state.current_speed,
+        model.current_direction,
+        state.drift_force,
+        model.wave_direction,
+    ]

@@ -19,6 +19,11 @@ __all__ = ["VerenikiPlant"]
 _POSE, _VEL, _LOAD = ("x", "y", "psi"), ("u", "v", "r"), ("Fx", "Fy", "Nz")
 _POSE_UNITS, _VEL_UNITS, _LOAD_UNITS = ("m", "m", "rad"), ("m/s", "m/s", "rad/s"), ("N", "N", "N.m")
 _ENERGY = ("thrust_squared", "thrust_impulse", "propulsion")
+_SEA = (
+    "wind_speed", "wind_direction", "current_speed", "current_direction", "drift_force",
+    "wave_direction",
+)  # fmt: skip
+_SEA_UNITS = ("m/s", "rad", "m/s", "rad", "N", "rad")
 
 THRUST_CMD = tuple(f"jet_thrust_cmd.{j}" for j in JETS)
 ANGLE_CMD = tuple(f"jet_angle_cmd.{j}" for j in JETS)
@@ -119,6 +124,13 @@ class VerenikiPlant(SuiteSlave):
                     "J",
                 ),
             ]
+            + vector_vars(
+                "sea",
+                _SEA,
+                "output",
+                "the sea at G: {axis} (mean + gust wind; directions toward, in {{I}})",
+                _SEA_UNITS,
+            )
         )
 
     def setup(self, start_time: float) -> None:
@@ -132,6 +144,7 @@ class VerenikiPlant(SuiteSlave):
             ("tau_c", _LOAD),
             ("tau_env", _LOAD),
             ("energy", _ENERGY),
+            ("sea", _SEA),
         )
         self._publish_bool = self.publisher("gnss_ok", ("jet_ok", JETS), kind=bool)
         params = self.parameters(plant.PlantParams)
@@ -160,5 +173,6 @@ class VerenikiPlant(SuiteSlave):
             out.tau_c,
             out.tau_env,
             out.energy,
+            out.sea,
         )
         self._publish_bool(out.gnss_ok, out.jet_ok)
