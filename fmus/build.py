@@ -39,7 +39,10 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DEST = HERE.parent / "build" / "fmus"
 
 # The code every FMU carries besides its own wrapper folder (build-time modules stay out).
-RUNTIME = ("numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/teardown.py", "fmi/units.py")
+RUNTIME = (
+    "interfaces.py", "numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/teardown.py",
+    "fmi/units.py",
+)  # fmt: skip
 # pythonfmu 0.7's fmi2Instantiate (findClass) re-executes the entry module with the module's
 # dict as globals, then Py_DECREFs that borrowed dict: one reference lost per instance. With no
 # functions holding it, the dict is freed at the second instance in a process and the host
@@ -232,9 +235,6 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
             problems.append(
                 f"contract variable {c.name}: expected {(c.causality, c.type, c.unit)}, found {got}"
             )
-    for prefix in spec.contract_prefixes:
-        if not any(n.startswith(prefix) and v[0] == "parameter" for n, v in variables.items()):
-            problems.append(f"no parameter named {prefix}*")
     osp = fmu.parent / f"{spec.model_name}_OspModelDescription.xml"
     if not osp.exists():
         problems.append(f"missing {osp.name}")

@@ -1,9 +1,10 @@
 """What the suite builds: each FMU's wrapper, interface contract and OSP variable groups.
 
-The contract is ``shared/spec/interfaces.md`` in code: the names, causalities, types and units a
-third-party tool wires the suite by. The build checks every FMU it writes against it, so a
-renamed variable fails the build instead of a user's system. One module per FMU; build-time
-only, never carried inside the FMUs.
+Each entry derives from the FMU's declared interface (:mod:`fmus.interfaces`) and parameter
+set: the names, causalities, types and units a third-party tool wires the suite by. The build
+checks every FMU it writes against its entry, and the interface tables of the docs
+(``python -m fmus.docs``, held by the tests) show what was built. One module per FMU;
+build-time only, never carried inside the FMUs.
 """
 
 from __future__ import annotations

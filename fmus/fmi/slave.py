@@ -5,9 +5,10 @@ pythonfmu 0.7 writes a model description that ``fmpy validate`` rejects (outputs
 ``to_xml`` adds ``UnitDefinitions``, the ``unit``/``displayUnit`` attributes and
 ``InitialUnknowns``, in the element order of the FMI 2.0 schema.
 
-A wrapper subclass declares its interface with :meth:`SuiteSlave.add_parameters` (one FMI
-parameter per leaf of a :class:`~fmus.numerics.parameters.ParamSet`, start values from its
-defaults) and :meth:`SuiteSlave.add_variable`, keeps every value in plain dictionaries, and
+A wrapper subclass names its ``parameter_set`` (one FMI parameter per leaf of a
+:class:`~fmus.numerics.parameters.ParamSet`, start values from its defaults) and its
+``interface`` (an :class:`~fmus.interfaces.Interface`: one FMI variable per name of each signal
+group), keeps every value in plain dictionaries, reads and publishes whole groups, and
 implements :meth:`SuiteSlave.setup` and :meth:`SuiteSlave.advance` over the numerics. The base
 turns the numerics' errors into FMI statuses with a logged message; no equation lives here.
 """
@@ -23,12 +24,13 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from ..interfaces import Interface, Signals
 from ..numerics.errors import InputError, ParameterError
 from ..numerics.parameters import ParamSet, from_flat, specs
 from .teardown import guard_exit
 from .units import UNITS, unit_definitions
 
-__all__ = ["SuiteSlave", "UnitReal", "Var", "vector_vars"]
+__all__ = ["SuiteSlave", "UnitReal"]
 
 _PINNED: list[object] = []  # see SuiteSlave._fatal
 
@@ -72,50 +74,12 @@ class UnitReal(Real):
         return node
 
 
-class Var:
-    """One interface variable of a wrapper: name, type, causality, unit, description."""
-
-    __slots__ = ("causality", "description", "kind", "name", "start", "unit")
-
-    def __init__(
-        self,
-        name: str,
-        kind: type,
-        causality: str,
-        description: str,
-        unit: str | None = None,
-        start: float | bool = 0.0,
-    ) -> None:
-        self.name, self.kind, self.causality = name, kind, causality
-        self.description, self.unit, self.start = description, unit, start
-
-
-def vector_vars(
-    prefix: str,
-    axes: tuple[str, ...],
-    causality: str,
-    doc: str,
-    units: tuple[str | None, ...] | str | None = None,
-    kind: type = float,
-) -> list[Var]:
-    """One variable per axis (or jet), ``prefix.<axis>``; ``{axis}`` in ``doc`` names it.
-
-    ``units`` is one unit per axis or one for all. Boolean variables start true, others 0.
-    """
-    unit_of = units if isinstance(units, tuple) else (units,) * len(axes)
-    start: float | bool = True if kind is bool else 0.0
-    return [
-        Var(f"{prefix}.{a}", kind, causality, doc.format(axis=a), u, start=start)
-        for a, u in zip(axes, unit_of, strict=True)
-    ]
-
-
 class SuiteSlave(Fmi2Slave):
     """Base class of every FMU of the suite.
 
-    Subclasses set ``modelName`` (via the class name), ``description`` and call, in
-    ``__init__``, :meth:`add_parameters` and :meth:`add_variable`. Values live in
-    ``self.values`` (name → value); the numerics never see the FMI layer.
+    Subclasses set ``modelName`` (via the class name), ``description``, ``parameter_set`` and
+    ``interface``; ``__init__`` declares them. Values live in ``self.values`` (name → value);
+    the numerics never see the FMI layer.
     """
 
     author = "Vereniki co-simulation suite"
@@ -126,6 +90,8 @@ class SuiteSlave(Fmi2Slave):
     """The paper's task: 107 s at the communication step 0.05 s (``scenarios.md``)."""
     parameter_set: ClassVar[type[ParamSet] | None] = None
     """The wrapper's parameters: one FMI parameter per leaf, declared by ``__init__``."""
+    interface: ClassVar[Interface] = Interface(())
+    """The wrapper's inputs and outputs, declared by ``__init__`` after the parameters."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -135,13 +101,8 @@ class SuiteSlave(Fmi2Slave):
         self._failed = False
         if self.parameter_set is not None:
             self.add_parameters(self.parameter_set)
-        for var in self.interface():
-            self.add_variable(var)
-
-    @classmethod
-    def interface(cls) -> list[Var]:
-        """The inputs and outputs, in declaration order (a wrapper overrides this)."""
-        return []
+        for signals in self.interface.groups:
+            self.add_signals(signals)
 
     # ------------------------------------------------------------ declaration
 
@@ -162,13 +123,16 @@ class SuiteSlave(Fmi2Slave):
                 variability,
             )
 
-    def add_variable(self, var: Var) -> None:
-        """Declare an input (with start), an output (calculated at initialization) or a local."""
-        causality = _CAUSALITY[var.causality]
-        variability = None if var.kind is float else Fmi2Variability.discrete
-        self._register(
-            var.name, var.kind, causality, var.description, var.start, var.unit, None, variability
-        )
+    def add_signals(self, signals: Signals) -> None:
+        """Declare a group of inputs (with their start) or outputs (calculated at init)."""
+        causality = _CAUSALITY[signals.causality]
+        variability = None if signals.kind is float else Fmi2Variability.discrete
+        for name, unit, description in zip(
+            signals.names, signals.units, signals.describe(), strict=True
+        ):
+            self._register(
+                name, signals.kind, causality, description, signals.initial, unit, None, variability
+            )
 
     def _register(
         self,
@@ -277,20 +241,24 @@ class SuiteSlave(Fmi2Slave):
         self.values.update(values)
 
     def publisher(
-        self, *items: str | tuple[str, tuple[str, ...]], kind: type = float
+        self, *items: str | Signals | tuple[str, tuple[str, ...]], kind: type = float
     ) -> Callable[..., None]:
         """A prepared setter of outputs, for every step: ``publish(*values)``.
 
         ``items`` name the outputs in the order ``publish`` takes their values: a name for one
-        value, or ``(prefix, axes)`` for a vector (an array or a sequence) that sets
-        ``prefix.<axis>``; each value is converted by ``kind``. The names are resolved here, once
-        (an unknown one is a ``KeyError`` now, not at the first step); a vector of the wrong
+        value, a :class:`~fmus.interfaces.Signals` group (a vector for a group with axes, one
+        value for one without), or ``(prefix, axes)`` for a vector (an array or a sequence) that
+        sets ``prefix.<axis>``; each value is converted by ``kind``. The names are resolved here,
+        once (an unknown one is a ``KeyError`` now, not at the first step); a vector of the wrong
         length is a ``ValueError``, a wrong number of values a ``TypeError``.
         """
         names: list[str] = []
         sizes: list[int] = []  # 0 for a single value
         for item in items:
-            if isinstance(item, str):
+            if isinstance(item, Signals):
+                names += item.names
+                sizes.append(len(item.axes))
+            elif isinstance(item, str):
                 names.append(item)
                 sizes.append(0)
             else:
@@ -320,9 +288,10 @@ class SuiteSlave(Fmi2Slave):
 
         return publish
 
-    def read(self, names: tuple[str, ...] | list[str]) -> list[Any]:
-        """Current values of ``names`` (inputs, typically)."""
-        return [self.values[n] for n in names]
+    def read(self, names: Signals | tuple[str, ...] | list[str]) -> list[Any]:
+        """Current values of a group, or of ``names`` (inputs, typically)."""
+        values = self.values
+        return [values[n] for n in (names.names if isinstance(names, Signals) else names)]
 
     def setup(self, start_time: float) -> None:
         """Build the model from the parameters; called at exit of initialization mode."""

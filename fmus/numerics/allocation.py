@@ -30,9 +30,9 @@ from numpy.typing import NDArray
 
 from .errors import InputError, Problem, all_finite
 from .geometry import control_matrix, jet_load
-from .kinematics import wrap_angle
-from .parameters import JETS, ParamSet, group, param, specs
-from .plant import PlantParams
+from .kinematics import wrap_angle, wrap_angles
+from .parameters import JETS, ParamSet, group, param
+from .platform import D_AG, D_DC, D_DG, THRUST_MAX
 
 __all__ = [
     "SATURATION_CLIP",
@@ -76,17 +76,10 @@ _FULL_RANK = 3
 # ---------------------------------------------------------------- parameters
 
 
-_PLANT = {spec.name: spec for spec in specs(PlantParams)}
-
-
-def _as_in_plant(name: str, *, ge: float | None = None, gt: float | None = None) -> Any:
-    """The plant's parameter ``name`` (default, unit, doc): one platform for the whole suite.
-
-    Only the allowed range is the allocator's own (a distance may be 0 here: what the
-    allocator needs, B_a of full rank, is checked in :meth:`AllocatorParams._cross_checks`).
-    """
-    spec = _PLANT[name]
-    return param(spec.default, unit=spec.unit, doc=spec.doc, ge=ge, gt=gt)
+def _distance(default: float, doc: str) -> Any:
+    """A column distance of the nominal platform; it may be 0 here: what the allocator needs,
+    B_a of full rank, is checked in :meth:`AllocatorParams._cross_checks`."""
+    return param(default, unit="m", ge=0.0, doc=doc)
 
 
 @dataclass(frozen=True)
@@ -119,10 +112,10 @@ class AllocatorParams(ParamSet):
     _root: ClassVar[bool] = True
 
     tul: TulParams = group(TulParams, "Thrust Upper Limit heuristic")
-    d_AG: float = _as_in_plant("d_AG", ge=0.0)
-    d_DG: float = _as_in_plant("d_DG", ge=0.0)
-    d_DC: float = _as_in_plant("d_DC", ge=0.0)
-    thrust_max: float = _as_in_plant("thrust_max", gt=0.0)
+    d_AG: float = _distance(D_AG, "distance from G to column A")
+    d_DG: float = _distance(D_DG, "distance from G to D, the BC midpoint")
+    d_DC: float = _distance(D_DC, "distance from D to columns B and C")
+    thrust_max: float = param(THRUST_MAX, unit="N", gt=0.0, doc="jet thrust limit J_max")
     min_thrust_for_angle: float = param(
         50.0, unit="N", ge=0.0, doc="below this allocated thrust a jet keeps its last angle command"
     )
@@ -155,11 +148,6 @@ class AllocatorParams(ParamSet):
 
 
 # ---------------------------------------------------------------- pure functions
-
-
-def _wrap(angles: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles wrapped to (−π, π] [rad], elementwise (exactly half-open, for any finite angle)."""
-    return np.array([wrap_angle(float(a)) for a in angles])
 
 
 def _columns(available: NDArray[np.bool_]) -> NDArray[np.intp]:
@@ -199,17 +187,18 @@ def pseudo_inverse(B: NDArray[np.float64], available: NDArray[np.bool_]) -> NDAr
     return P
 
 
-def _scaled_forces(
-    P: NDArray[np.float64], tau: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], int]:
-    """(g, e) with f = B_a⁺·τ = g·2ᵉ: τ is scaled by a power of two (exact) to max|τ| < 1.
+def _forces_scalar(rows: list[list[float]], tau: list[float]) -> tuple[list[float], int]:
+    """(g, e) with f = B_a⁺·τ = g·2ᵉ, on Python floats (``rows`` = B_a⁺ as rows): τ is scaled
+    by a power of two (exact) to max|τ| < 1, so any finite τ, up to the float limit, gives a
+    finite g and no NaN."""
+    e = math.frexp(max(map(abs, tau)))[1]
+    s0, s1, s2 = (math.ldexp(t, -e) for t in tau)
+    return [r0 * s0 + r1 * s1 + r2 * s2 for r0, r1, r2 in rows], e
 
-    So any finite τ, up to the float limit, gives a finite g and no NaN.
-    """
-    tau = np.asarray(tau, dtype=float)
-    peak = float(np.max(np.abs(tau)))
-    e = math.frexp(peak)[1] if peak > 0.0 else 0
-    return P @ np.ldexp(tau, -e), e
+
+def _jet_scalar(fx: float, fy: float) -> tuple[float, float]:
+    """Eq. (3) for one jet: J = √(f_x² + f_y²) and φ = atan2(f_x, f_y) in (−π, π]."""
+    return math.hypot(fx, fy), wrap_angle(math.atan2(fx, fy))
 
 
 def _ldexp(x: NDArray[np.float64], e: int) -> NDArray[np.float64]:
@@ -220,8 +209,8 @@ def _ldexp(x: NDArray[np.float64], e: int) -> NDArray[np.float64]:
 
 def allocate_forces(P: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
     """f = B_a⁺·τ [N], shape (6,), for ``P`` from :func:`pseudo_inverse` and τ (3,) [N, N, N·m]."""
-    g, e = _scaled_forces(P, tau)
-    return _ldexp(g, e)
+    g, e = _forces_scalar(P.tolist(), np.asarray(tau, dtype=float).tolist())
+    return _ldexp(np.array(g), e)
 
 
 def thrusts_and_angles(
@@ -231,7 +220,9 @@ def thrusts_and_angles(
 
     ``f`` (6,) = [J_A sφ_A, J_A cφ_A, J_B sφ_B, …]; shapes (3,) out.
     """
-    return np.hypot(f[0::2], f[1::2]), _wrap(np.arctan2(f[0::2], f[1::2]))
+    values = np.asarray(f, dtype=float).tolist()
+    jets = [_jet_scalar(values[2 * i], values[2 * i + 1]) for i in range(len(values) // 2)]
+    return np.array([j for j, _ in jets]), np.array([phi for _, phi in jets])
 
 
 def tul_factor(d: float, d_init: float, radius: float, a: float) -> float:
@@ -243,7 +234,7 @@ def tul_factor(d: float, d_init: float, radius: float, a: float) -> float:
     return math.exp(min(0.0, max(d, radius) - d_init) / a)
 
 
-def _ldexp1(x: float, e: int) -> float:
+def _ldexp_scalar(x: float, e: int) -> float:
     """x·2ᵉ, exact; ±inf (silently) beyond the float range, as :func:`_ldexp`."""
     try:
         return math.ldexp(x, e)
@@ -252,7 +243,7 @@ def _ldexp1(x: float, e: int) -> float:
 
 
 def _saturate(thrust: list[float], limit: float, mode: int, exponent: int) -> list[float]:
-    true = [_ldexp1(j, exponent) for j in thrust]
+    true = [_ldexp_scalar(j, exponent) for j in thrust]
     if mode == SATURATION_SCALE and max(true) > limit:
         top = max(thrust)
         return [min(j * (limit / top), limit) for j in thrust]  # free of 2^exponent
@@ -395,7 +386,7 @@ def initial_state(model: AllocatorModel, jet_angle: NDArray[np.float64]) -> Allo
     given = model.params.tul.d_init
     return AllocatorState(
         d_init=given if given > 0.0 else None,
-        angle_cmd=_wrap(np.array(jet_angle, dtype=float)),
+        angle_cmd=wrap_angles(np.array(jet_angle, dtype=float)),
         warned=False,
     )
 
@@ -419,17 +410,14 @@ def step(
     ok = [bool(good) for good in inputs.jet_ok.tolist()]
     # On Python floats (it runs at every sample): the arithmetic of allocate_forces,
     # thrusts_and_angles, saturate and parasitic_factor, element by element.
-    tau = inputs.tau_cmd.tolist()
-    e = math.frexp(max(map(abs, tau)))[1]  # f = B_a⁺·τ = g·2ᵉ with max|τ·2⁻ᵉ| < 1: finite
-    s0, s1, s2 = (math.ldexp(t, -e) for t in tau)
     rows = model.inverse_rows[sum(1 << i for i, good in enumerate(ok) if good)]
-    g = [r0 * s0 + r1 * s1 + r2 * s2 for r0, r1, r2 in rows]
+    g, e = _forces_scalar(rows, inputs.tau_cmd.tolist())  # f = g·2ᵉ
     last = state.angle_cmd.tolist()
     thrust, angle_cmd = [], []  # thrusts in units of 2^-e N
     for i, good in enumerate(ok):
-        j = math.hypot(g[2 * i], g[2 * i + 1])
-        keep = not good or _ldexp1(j, e) < p.min_thrust_for_angle
-        angle_cmd.append(wrap_angle(last[i] if keep else math.atan2(g[2 * i], g[2 * i + 1])))
+        j, phi = _jet_scalar(g[2 * i], g[2 * i + 1])
+        keep = not good or _ldexp_scalar(j, e) < p.min_thrust_for_angle
+        angle_cmd.append(wrap_angle(last[i]) if keep else phi)
         thrust.append(j if good else 0.0)
 
     (x, y), (x_R, y_R) = inputs.pose.tolist(), inputs.reference.tolist()

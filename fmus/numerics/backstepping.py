@@ -16,30 +16,28 @@ explicit, immutable :class:`ControllerState`.
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, Problem, all_finite
-from .geometry import column_positions
-from .hydrodynamics import (
-    coriolis,
-    coriolis_jacobian,
-    drag_jacobian_rows,
-    drag_load,
-    mass_diagonal,
-    morison_drag,
-    morison_drag_jacobian,
+from .dp_control import (
+    ControllerInputs,
+    ControllerOutputs,
+    EstimatedModel,
+    Estimator,
+    ModelOptions,
+    bias_in_body,
+    estimate,
+    guarded,
 )
+from .hydrodynamics import coriolis_jacobian_rows, coriolis_load, drag_jacobian_rows, drag_load
 from .kinematics import wrap_angle
-from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
-from .parameters import ParamSet, group, param
-from .plant import PlantParams
+from .observer import ObserverState
+from .parameters import ParamSet, group, inline, param
 from .records import evolve
 
 __all__ = [
@@ -53,14 +51,9 @@ __all__ = [
     "LawTerms",
     "control_step",
     "controller_init",
+    "guarded",
     "law",
 ]
-
-_P = PlantParams()
-_M11, _M33 = mass_diagonal(
-    _P.mass, _P.added_mass, _P.inertia_zz, column_positions(_P.d_AG, _P.d_DG, _P.d_DC)
-)
-_ZERO2 = np.zeros(2)
 
 
 def _gain(default: float, doc: str) -> Any:
@@ -115,26 +108,10 @@ class ControllerParams(ParamSet):
     variant: int = param(1, ge=1, le=2, doc="1 = case A (7a), 2 = case B (7b)")
     gains_a: GainsA = group(GainsA, "case A gains")
     gains_b: GainsB = group(GainsB, "case B gains")
-    mass_error: float = param(
-        0.0, gt=-1.0, doc="relative error e_m of the mass estimate: m_hat = (1 + e_m) m"
-    )
-    m11: float = param(_M11, unit="kg", gt=0.0, doc="nominal surge/sway mass m + 3 m_a")
-    m33: float = param(_M33, unit="kg.m2", gt=0.0, doc="nominal yaw inertia I_zz + m_a sum r^2")
-    drag: float = param(
-        _P.drag, unit="N.s2/m2", ge=0.0, doc="nominal Morison drag constant k_d of one column"
-    )
-    d_AG: float = param(_P.d_AG, unit="m", gt=0.0, doc="distance from G to column A (drag model)")
-    d_DG: float = param(_P.d_DG, unit="m", gt=0.0, doc="distance from G to D (drag model)")
-    d_DC: float = param(_P.d_DC, unit="m", gt=0.0, doc="distance from D to B, C (drag model)")
-    coriolis: bool = param(True, doc="the model (and the law) include the Coriolis load c(nu)")
     derivative_filter_time: float = param(
         0.5, unit="s", gt=0.0, doc="time constant T_d of the filtered derivatives (case B)"
     )
-    observer: int = param(0, ge=0, le=1, doc="0 = measurements straight to the law, 1 = EKF")
-    bias_feedforward: bool = param(
-        True, doc="with the observer on, cancel its bias estimate in tau_des"
-    )
-    ekf: ObserverParams = group(ObserverParams, "observer (EKF) noise settings")
+    model: ModelOptions = inline(ModelOptions, "the estimated model and the observer")
 
     @property
     def gains(self) -> GainsA | GainsB:
@@ -143,40 +120,16 @@ class ControllerParams(ParamSet):
 
 
 @dataclass(frozen=True)
-class ControllerModel:
-    """Constants derived once from :class:`ControllerParams`: the estimated model."""
+class ControllerModel(EstimatedModel):
+    """Constants derived once from :class:`ControllerParams`: the estimated model, the gains."""
 
     params: ControllerParams
-    m11: float
-    m33: float
-    positions: NDArray[np.float64]
-    observer: ObserverModel
-    position_rows: list[list[float]]  # positions.tolist(), for the law
 
     @classmethod
     def from_params(cls, params: ControllerParams) -> ControllerModel:
         """Apply the mass error; ``params`` was validated on construction."""
-        scale = 1.0 + params.mass_error
-        positions = column_positions(params.d_AG, params.d_DG, params.d_DC)
-        m11, m33 = scale * params.m11, scale * params.m33
-        return cls(
-            params=params,
-            m11=m11,
-            m33=m33,
-            positions=positions,
-            observer=ObserverModel(params.ekf, m11, m33, positions, params.drag, params.coriolis),
-            position_rows=positions.tolist(),
-        )
-
-    def hydro(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
-        """h(ν) = q̂(ν) (+ ĉ(ν)): the modelled load, zero current [N, N, N·m]."""
-        h = morison_drag(self.params.drag, self.positions, nu, _ZERO2)
-        return h + coriolis(self.m11, nu) if self.params.coriolis else h
-
-    def hydro_jacobian(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂h/∂ν, analytic."""
-        jac = morison_drag_jacobian(self.params.drag, self.positions, nu, _ZERO2)
-        return jac + coriolis_jacobian(self.m11, nu) if self.params.coriolis else jac
+        estimated = EstimatedModel.from_options(params.model)
+        return cls(**estimated.__dict__, params=params)
 
 
 @dataclass(frozen=True)
@@ -219,7 +172,7 @@ def law(
     and N_des = −h_z − m̂33((c_ψ + c_r) r_e + (λ_ψ + c_r c_ψ)ψ_e). Along the model
     ν̇ = M̂⁻¹(h + τ_c + b), ρ̇ = ν_e + d + r(ρ₂, −ρ₁), ḋ = r_e R(−ψ_e) J ν_R.
     """
-    error, rho, z, tau_des, tau_des_dot, zeta, zeta_dot, nu_dot, lyapunov = _law(
+    terms = _law(
         model,
         eta.tolist(),
         nu.tolist(),
@@ -229,22 +182,30 @@ def law(
         None if bias_b is None else bias_b.tolist(),
     )
     return LawTerms(
-        error=np.array(error),
-        rho=np.array(rho),
-        z=np.array(z),
-        tau_des=np.array(tau_des),
-        tau_des_dot=np.array(tau_des_dot),
-        zeta=np.array(zeta),
-        zeta_dot=np.array(zeta_dot),
-        nu_dot=np.array(nu_dot),
-        lyapunov_pose=lyapunov,
+        error=np.array(terms.error),
+        rho=np.array(terms.rho),
+        z=np.array(terms.z),
+        tau_des=np.array(terms.tau_des),
+        tau_des_dot=np.array(terms.tau_des_dot),
+        zeta=np.array(terms.zeta),
+        zeta_dot=np.array(terms.zeta_dot),
+        nu_dot=np.array(terms.nu_dot),
+        lyapunov_pose=terms.lyapunov_pose,
     )
 
 
-_Terms = tuple[
-    list[float], list[float], list[float], list[float], list[float], list[float], list[float],
-    list[float], float,
-]  # fmt: skip
+class _Terms(NamedTuple):
+    """:class:`LawTerms` on Python floats (lists), as :func:`_law` computes them."""
+
+    error: list[float]
+    rho: list[float]
+    z: list[float]
+    tau_des: list[float]
+    tau_des_dot: list[float]
+    zeta: list[float]
+    zeta_dot: list[float]
+    nu_dot: list[float]
+    lyapunov_pose: float
 
 
 def _law(
@@ -256,10 +217,9 @@ def _law(
     nu_r: list[float],
     bias_b: list[float] | None,
 ) -> _Terms:
-    """:func:`law` on Python floats (it runs at every sample): the fields of :class:`LawTerms`,
-    in their order, as lists, then the Lyapunov function."""
-    p = model.params
-    g = p.gains
+    """:func:`law` on Python floats (it runs at every sample)."""
+    g = model.params.gains
+    options = model.options
     s_gain = g.k + g.k1
     c_u, c_v = g.c_u, g.c_v
     m11, m33 = model.m11, model.m33
@@ -278,12 +238,12 @@ def _law(
     z_u, z_v = ue + s_gain * rho0, ve + s_gain * rho1
     z_r = re + g.c_psi * psi_e
 
-    h0, h1, h2 = drag_load(p.drag, model.position_rows, u, v, r, 0.0, 0.0)
-    jac = drag_jacobian_rows(p.drag, model.position_rows, u, v, r, 0.0, 0.0)
-    if p.coriolis:  # ĉ(ν) and its Jacobian
-        h0, h1 = h0 + m11 * v * r, h1 + -m11 * u * r
-        coriolis_rows = ((0.0, m11 * r, m11 * v), (-m11 * r, 0.0, -m11 * u))
-        for row, add in zip(jac, coriolis_rows, strict=False):  # its third row is 0
+    h0, h1, h2 = drag_load(options.drag, model.position_rows, u, v, r, 0.0, 0.0)
+    jac = drag_jacobian_rows(options.drag, model.position_rows, u, v, r, 0.0, 0.0)
+    if options.coriolis:  # ĉ(ν) and its Jacobian
+        c0, c1 = coriolis_load(m11, u, v, r)
+        h0, h1 = h0 + c0, h1 + c1
+        for row, add in zip(jac, coriolis_jacobian_rows(m11, u, v, r), strict=False):
             row[:] = [a + b for a, b in zip(row, add, strict=True)]
     t0, t1, t2 = tau_c
     b0, b1, b2 = (0.0, 0.0, 0.0) if bias_b is None else bias_b
@@ -318,121 +278,24 @@ def _law(
         + g.lambda_psi * psi_e**2
         + z_r * z_r  # not **: a Python float's ** raises OverflowError, * gives inf
     )
-    return (
-        [e_x, e_y, psi_e],
-        [rho0, rho1],
-        [z_u, z_v, z_r],
-        tau_des,
-        tau_des_dot,
-        [z_u / m11, z_v / m11, z_r / m33],
-        [(nd0 + s_gain * rd0) / m11, (nd1 + s_gain * rd1) / m11, (nd2 + g.c_psi * re) / m33],
-        [nd0, nd1, nd2],
-        lyap,
+    return _Terms(
+        error=[e_x, e_y, psi_e],
+        rho=[rho0, rho1],
+        z=[z_u, z_v, z_r],
+        tau_des=tau_des,
+        tau_des_dot=tau_des_dot,
+        zeta=[z_u / m11, z_v / m11, z_r / m33],
+        zeta_dot=[
+            (nd0 + s_gain * rd0) / m11,
+            (nd1 + s_gain * rd1) / m11,
+            (nd2 + g.c_psi * re) / m33,
+        ],
+        nu_dot=[nd0, nd1, nd2],
+        lyapunov_pose=lyap,
     )
 
 
 # ---------------------------------------------------------------- one controller sample
-
-
-_INPUT_NAMES = (
-    ("pose_meas", ("x", "y", "psi")),
-    ("velocity_meas", ("u", "v", "r")),
-    ("tau_c", ("Fx", "Fy", "Nz")),
-    ("reference", ("x", "y", "psi")),
-    ("reference", ("u", "v", "r")),
-)
-
-
-@dataclass(frozen=True)
-class ControllerInputs:
-    """What the controller reads at a sample: measurements, actual τ_c, reference."""
-
-    pose_meas: NDArray[np.float64]
-    velocity_meas: NDArray[np.float64]
-    tau_c: NDArray[np.float64]
-    reference_pose: NDArray[np.float64]
-    reference_velocity: NDArray[np.float64]
-    gnss_ok: bool = True
-
-    def vectors(self) -> tuple[NDArray[np.float64], ...]:
-        """The input vectors, in the order of :meth:`named`."""
-        return (
-            self.pose_meas,
-            self.velocity_meas,
-            self.tau_c,
-            self.reference_pose,
-            self.reference_velocity,
-        )
-
-    def named(self) -> list[tuple[str, float]]:
-        """Every input as (name, value): ``pose_meas.x``, …, ``reference.r``."""
-        return [
-            (f"{prefix}.{axis}", float(value))
-            for (prefix, axes), values in zip(_INPUT_NAMES, self.vectors(), strict=True)
-            for axis, value in zip(axes, values, strict=True)
-        ]
-
-    def check(self) -> None:
-        """Raise :class:`InputError` naming every non-finite input."""
-        if all_finite(self.vectors()):  # the common case, fast
-            return
-        problems = [
-            Problem(name, value, "must be finite")
-            for name, value in self.named()
-            if not math.isfinite(value)
-        ]
-        if problems:
-            raise InputError(problems)
-
-    def largest(self) -> tuple[str, float]:
-        """The input of largest magnitude, (name, value)."""
-        return max(self.named(), key=lambda item: abs(item[1]))
-
-
-@dataclass(frozen=True)
-class ControllerOutputs:
-    """What the controller publishes."""
-
-    tau_cmd: NDArray[np.float64]
-    error: NDArray[np.float64]
-    lyapunov: float
-    estimate: NDArray[np.float64]  # (x, y, ψ, u, v, r, b_x, b_y, b_n)
-
-    def finite(self) -> bool:
-        """Every output is finite."""
-        vectors = (self.tau_cmd, self.error, self.estimate)
-        return math.isfinite(self.lyapunov) and all_finite(vectors)
-
-
-StateT = TypeVar("StateT")
-ModelT = TypeVar("ModelT")
-Step = Callable[[ModelT, StateT, ControllerInputs, float], tuple[StateT, ControllerOutputs]]
-
-
-def guarded(step: Step[ModelT, StateT]) -> Step[ModelT, StateT]:
-    """A controller step that refuses bad inputs before and after the law, never mid-way.
-
-    Non-finite inputs are refused first; inputs so large that the law overflows (|error| ≳ 1e150
-    squared in the Lyapunov function) are refused after it, naming the largest input, instead
-    of publishing inf. Either way :class:`InputError` is raised and no state is returned.
-    """
-
-    @functools.wraps(step)
-    def run(
-        model: ModelT, state: StateT, inputs: ControllerInputs, dt: float
-    ) -> tuple[StateT, ControllerOutputs]:
-        inputs.check()
-        with np.errstate(over="ignore", invalid="ignore"):
-            new_state, outputs = step(model, state, inputs, dt)
-        if not outputs.finite():
-            name, value = inputs.largest()
-            raise InputError(
-                [Problem(name, value, "too large: the control law overflows (outputs not finite)")],
-                kind="input out of range",
-            )
-        return new_state, outputs
-
-    return run
 
 
 @dataclass(frozen=True)
@@ -461,42 +324,21 @@ class Filter:
 
 @dataclass(frozen=True)
 class ControllerState:
-    """The controller's memory: derivative filters (case B), observer, last position fix."""
+    """The controller's memory: derivative filters (case B) and the state estimate."""
 
-    started: bool = False
     force_rate: Filter | None = None  # p = τ̇_c
     tau_des_rate: Filter | None = None  # τ̈_des
-    observer: ObserverState | None = None
-    last_fix: tuple[float, float] | None = None
+    estimator: Estimator = Estimator()
+
+    @property
+    def observer(self) -> ObserverState | None:
+        """The observer's state (None with the observer off, or before the first sample)."""
+        return self.estimator.observer
 
 
 def controller_init() -> ControllerState:
     """The state before the first sample: the filters start at the first inputs they see."""
     return ControllerState()
-
-
-def _estimate(
-    model: ControllerModel, state: ControllerState, inputs: ControllerInputs, dt: float
-) -> tuple[ControllerState, NDArray[np.float64]]:
-    """The pose/velocity/bias the law uses: the observer's, or the measurements."""
-    if not model.params.observer:
-        return state, np.concatenate([inputs.pose_meas, inputs.velocity_meas, np.zeros(3)])
-    fix = (float(inputs.pose_meas[0]), float(inputs.pose_meas[1]))
-    # A repeated position is no new fix: a held GNSS output (dropout) is not fused again.
-    new_fix = inputs.gnss_ok and fix != state.last_fix
-    if state.observer is None:
-        obs = observer_init(model.observer, inputs.pose_meas, inputs.velocity_meas)
-    else:
-        obs = observer_step(
-            model.observer,
-            state.observer,
-            inputs.pose_meas,
-            inputs.velocity_meas,
-            inputs.tau_c,
-            dt,
-            position_valid=new_fix,
-        )
-    return evolve(state, observer=obs, last_fix=fix), obs.x.copy()
 
 
 @guarded
@@ -512,15 +354,13 @@ def control_step(
         and ``state`` is untouched.
     """
     p = model.params
-    state, est = _estimate(model, state, inputs, dt)
+    estimator, est = estimate(model, state.estimator, inputs, dt)
+    state = evolve(state, estimator=estimator)
     # On Python floats, per axis (F_x, F_y, N_z), in the order of the vector formulas.
     e = est.tolist()
-    bias_b = None
-    if p.observer and p.bias_feedforward:  # R(ψ)ᵀ (b_x, b_y), b_n
-        c, s = math.cos(e[2]), math.sin(e[2])
-        bias_b = [c * e[6] + s * e[7], -s * e[6] + c * e[7], e[8]]
+    bias_b = bias_in_body(p.model, e)
     tau_c = inputs.tau_c.tolist()
-    error, _, _, tau_des, tau_des_dot, zeta, zeta_dot, _, lyap_pose = _law(
+    terms = _law(
         model,
         e[:3],
         e[3:6],
@@ -529,6 +369,8 @@ def control_step(
         inputs.reference_velocity.tolist(),
         bias_b,
     )
+    error, tau_des, tau_des_dot, zeta = terms.error, terms.tau_des, terms.tau_des_dot, terms.zeta
+    lyap_pose = terms.lyapunov_pose
     g = p.gains
     c_f = (g.c_Fx, g.c_Fy, g.c_Nz)
     z_f = [a - b for a, b in zip(tau_c, tau_des, strict=True)]
@@ -536,7 +378,7 @@ def control_step(
     if isinstance(g, GainsA):
         tau_cmd = [a + g.tau1 * b for a, b in zip(tau_c, p_des, strict=True)]
         lyap = lyap_pose + 0.5 * _square(z_f)
-        return evolve(state, started=True), _outputs(tau_cmd, error, lyap, est)
+        return state, _outputs(tau_cmd, error, lyap, est)
     t_d = p.derivative_filter_time
     if state.force_rate is None or state.tau_des_rate is None:
         force_rate, tau_des_rate = Filter.start(tau_c), Filter.start(tau_des_dot)
@@ -546,14 +388,14 @@ def control_step(
     rate = force_rate.y
     z_p = [a - b for a, b in zip(rate, p_des, strict=True)]
     z_f_dot = [a - b for a, b in zip(rate, tau_des_dot, strict=True)]
-    p_des_dot = _minus_gain(tau_des_rate.y, zeta_dot, c_f, z_f_dot)
+    p_des_dot = _minus_gain(tau_des_rate.y, terms.zeta_dot, c_f, z_f_dot)
     c_p = (g.c_px, g.c_py, g.c_pz)
     tau_cmd = [
         a + b + g.tau2 * (c - z - k * w)  # τ_c + p + τ2 (ṗ_des − z_F − c_p·z_p)
         for a, b, c, z, k, w in zip(tau_c, rate, p_des_dot, z_f, c_p, z_p, strict=True)
     ]
     lyap = lyap_pose + 0.5 * (_square(z_f) + _square(z_p))
-    new_state = evolve(state, started=True, force_rate=force_rate, tau_des_rate=tau_des_rate)
+    new_state = evolve(state, force_rate=force_rate, tau_des_rate=tau_des_rate)
     return new_state, _outputs(tau_cmd, error, lyap, est)
 
 

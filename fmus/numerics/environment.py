@@ -161,9 +161,9 @@ class WaveMotionModel:
 
     def derivative(self, xi: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
         """ξ̇ for the stacked state (ξ₁ᵃ, ξ₂ᵃ, ξ₁ʸ, ξ₂ʸ) and held noise ``w`` (2,)."""
-        return np.array(self.derivative1(np.asarray(xi).tolist(), np.asarray(w).tolist()))
+        return np.array(self.derivative_scalar(np.asarray(xi).tolist(), np.asarray(w).tolist()))
 
-    def derivative1(self, xi: list[float], w: list[float]) -> list[float]:
+    def derivative_scalar(self, xi: list[float], w: list[float]) -> list[float]:
         """:meth:`derivative` on Python floats."""
         om2, c = self.omega0**2, 2.0 * self.damping * self.omega0
         g0, g1 = self.gain.tolist()

@@ -2,27 +2,24 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["angle_rate", "angle_rate1", "thrust_rate", "thrust_rate1", "wrap1", "wrap_array"]
+from .kinematics import wrap_angle, wrap_angles
 
+__all__ = [
+    "angle_rate",
+    "angle_rate_scalar",
+    "thrust_rate",
+    "thrust_rate_scalar",
+    "wrap1",
+    "wrap_array",
+]
 
-def wrap_array(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles wrapped to (−π, π] [rad], elementwise."""
-    wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
-    # np.mod rounds a tiny negative π − angle up to 2π: that lands on −π, which is excluded.
-    return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
-
-
-def wrap1(angle: float) -> float:
-    """:func:`wrap_array` of one angle, on Python floats (``%`` is ``np.mod``: floor division)."""
-    wrapped = math.pi - (math.pi - angle) % (2.0 * math.pi)
-    if wrapped <= -math.pi:  # as wrap_array: −π is excluded
-        wrapped += 2.0 * math.pi
-    return wrapped
+wrap_array = wrap_angles
+"""Jet angles wrapped to (−π, π] [rad], elementwise (:func:`~.kinematics.wrap_angles`)."""
+wrap1 = wrap_angle
+"""One jet angle wrapped to (−π, π] (:func:`~.kinematics.wrap_angle`, the one scalar core)."""
 
 
 def thrust_rate(
@@ -30,11 +27,11 @@ def thrust_rate(
 ) -> NDArray[np.float64]:
     """J̇ = (sat(J_cmd) − J)/τ_J, sat to [0, J_max] [N/s]."""
     return np.array(
-        [thrust_rate1(j, c, thrust_max, tau) for j, c in zip(thrust, command, strict=True)]
+        [thrust_rate_scalar(j, c, thrust_max, tau) for j, c in zip(thrust, command, strict=True)]
     )
 
 
-def thrust_rate1(thrust: float, command: float, thrust_max: float, tau: float) -> float:
+def thrust_rate_scalar(thrust: float, command: float, thrust_max: float, tau: float) -> float:
     """:func:`thrust_rate` of one jet, on Python floats."""
     return (min(max(command, 0.0), thrust_max) - thrust) / tau
 
@@ -43,9 +40,11 @@ def angle_rate(
     angle: NDArray[np.float64], command: NDArray[np.float64], tau: float, rate_max: float
 ) -> NDArray[np.float64]:
     """φ̇ = clamp(wrap(φ_cmd − φ)/τ_φ, ±rate_max) [rad/s]: a jet turns the short way."""
-    return np.array([angle_rate1(a, c, tau, rate_max) for a, c in zip(angle, command, strict=True)])
+    return np.array(
+        [angle_rate_scalar(a, c, tau, rate_max) for a, c in zip(angle, command, strict=True)]
+    )
 
 
-def angle_rate1(angle: float, command: float, tau: float, rate_max: float) -> float:
+def angle_rate_scalar(angle: float, command: float, tau: float, rate_max: float) -> float:
     """:func:`angle_rate` of one jet, on Python floats."""
-    return min(max(wrap1(command - angle) / tau, -rate_max), rate_max)
+    return min(max(wrap_angle(command - angle) / tau, -rate_max), rate_max)

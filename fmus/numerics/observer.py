@@ -19,14 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .hydrodynamics import coriolis, coriolis_jacobian, morison_drag, morison_drag_jacobian
+from .hydrodynamics import calm_water_jacobian, calm_water_load
 from .kinematics import wrap_angle
 from .parameters import ParamSet, param
 
 __all__ = ["ObserverModel", "ObserverParams", "ObserverState", "observer_init", "observer_step"]
 
 _DEG = math.pi / 180.0
-_ZERO2 = np.zeros(2)
 
 
 @dataclass(frozen=True)
@@ -78,9 +77,7 @@ class ObserverModel:
         """Ẋ of the model, without noise."""
         psi, nu, b = x[2], x[3:6], x[6:9]
         c, s = math.cos(psi), math.sin(psi)
-        load = morison_drag(self.drag, self.positions, nu, _ZERO2) + tau_c
-        if self.coriolis:
-            load = load + coriolis(self.m11, nu)
+        load = calm_water_load(self.drag, self.positions, self.m11, nu, self.coriolis) + tau_c
         load[0] += c * b[0] + s * b[1]
         load[1] += -s * b[0] + c * b[1]
         load[2] += b[2]
@@ -102,9 +99,7 @@ class ObserverModel:
         a[1, 2] = c * nu[0] - s * nu[1]
         a[0:2, 3:5] = [[c, -s], [s, c]]
         a[2, 5] = 1.0
-        h_jac = morison_drag_jacobian(self.drag, self.positions, nu, _ZERO2)
-        if self.coriolis:
-            h_jac = h_jac + coriolis_jacobian(self.m11, nu)
+        h_jac = calm_water_jacobian(self.drag, self.positions, self.m11, nu, self.coriolis)
         a[3:6, 3:6] = inv_m[:, None] * h_jac
         a[3, 2] = inv_m[0] * (-s * b[0] + c * b[1])
         a[4, 2] = inv_m[1] * (-c * b[0] - s * b[1])

@@ -4,9 +4,11 @@ The defaults live here once. The FMU wrappers read the same metadata to declare 
 parameters (name, unit, description, start value), so a parameter's documentation, its start
 value in ``modelDescription.xml`` and its validation can never drift apart.
 
-A parameter set is a tree: nested sets give dotted names (``wind.speed``), and per-jet triples
-give ``jet_fail_time.A``/``.B``/``.C``. :func:`flatten` and :func:`from_flat` convert between the
-tree and the flat FMI names; :func:`specs` lists every leaf with its metadata.
+A parameter set is a tree: nested sets give dotted names (``wind.speed``), an inlined set
+(:func:`inline`) lends its leaves under their own names (one set of options several parameter
+sets share), and per-jet triples give ``jet_fail_time.A``/``.B``/``.C``. :func:`flatten` and
+:func:`from_flat` convert between the tree and the flat FMI names; :func:`specs` lists every
+leaf with its metadata.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ __all__ = [
     "flatten",
     "from_flat",
     "group",
+    "inline",
     "param",
     "per_jet",
     "specs",
@@ -145,6 +148,16 @@ def group(factory: Callable[[], ParamSet], doc: str) -> Any:
     return field(default_factory=factory, metadata={"doc": doc, "group": True})
 
 
+def inline(factory: Callable[[], ParamSet], doc: str) -> Any:
+    """A nested parameter set whose leaves keep their own names (no ``<field>.`` prefix)."""
+    return field(default_factory=factory, metadata={"doc": doc, "group": True, "inline": True})
+
+
+def _prefix(f: dataclasses.Field[Any], name: str, prefix: str) -> str:
+    """The prefix of a nested set's leaves."""
+    return prefix if f.metadata.get("inline") else name + "."
+
+
 @dataclass(frozen=True)
 class ParamSet:
     """Base of every parameter set.
@@ -198,7 +211,7 @@ def _leaves(obj: ParamSet, prefix: str = "") -> Iterator[tuple[ParamSpec, Any]]:
         value = getattr(obj, f.name)
         name = prefix + f.name
         if f.metadata.get("group"):
-            yield from _leaves(value, name + ".")
+            yield from _leaves(value, _prefix(f, name, prefix))
         elif f.metadata.get("per_jet"):
             for jet, v in zip(JETS, value, strict=True):
                 yield _leaf_spec(f, f"{name}.{jet}", v), v
@@ -228,7 +241,7 @@ def _build(cls: type[ParamSet], values: Mapping[str, Any], prefix: str, used: se
         name = prefix + f.name
         if f.metadata.get("group"):
             sub = _factory(f)()
-            kwargs[f.name] = _build(type(sub), values, name + ".", used)
+            kwargs[f.name] = _build(type(sub), values, _prefix(f, name, prefix), used)
         elif f.metadata.get("per_jet"):
             default = _factory(f)()
             items = []

@@ -1,10 +1,10 @@
 """The model-based PID controller the paper compares its backstepping with (Table II, ref. [12]).
 
 "A model-based controller cancels the nonlinearities and a PID … handles the linear dynamics"
-(paper, section IV). This is that controller on the backstepping controller's own estimated
-model (:class:`~.backstepping.ControllerModel`: same parameters, same mass error, same
-observer), so a Table II sweep of ``mass_error`` treats both alike. In the paper's notation,
-η = (x, y, ψ), ν = (u, v, r), τ = (F_x, F_y, N_z) in {B}:
+(paper, section IV). This is that controller on the suite's estimated model
+(:class:`~.dp_control.EstimatedModel`: the same model options as the backstepping controller,
+same mass error, same observer), so a Table II sweep of ``mass_error`` treats both alike. In the
+paper's notation, η = (x, y, ψ), ν = (u, v, r), τ = (F_x, F_y, N_z) in {B}:
 
     τ_cmd = sat(−ĥ(ν) − b̂_B + M̂·a_des),   ĥ = q̂(ν) (+ ĉ(ν)),   M̂ = (1 + e_m)·diag(m11, m11, m33)
 
@@ -35,21 +35,27 @@ is clamped to ``integral_force_max`` (norm, {I}) and ``integral_torque_max``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import backstepping as bs
+from .dp_control import (
+    ControllerInputs,
+    ControllerOutputs,
+    EstimatedModel,
+    Estimator,
+    ModelOptions,
+    bias_in_body,
+    estimate,
+    guarded,
+)
 from .errors import Problem
-from .geometry import column_positions
 from .kinematics import rotation, wrap_angle
-from .observer import ObserverParams
-from .parameters import ParamSet, group, param
-from .plant import PlantParams
+from .parameters import ParamSet, group, inline, param
+from .platform import JET_ARMS, THRUST_MAX
 from .records import evolve
 
 __all__ = [
@@ -63,21 +69,9 @@ __all__ = [
     "law",
 ]
 
-_P = PlantParams()
 # The jets' ideal limits: all three aligned (3·J_max), or all three turning G the same way.
-_FORCE_MAX = 3.0 * _P.thrust_max
-_TORQUE_MAX = _P.thrust_max * float(np.hypot(*column_positions(_P.d_AG, _P.d_DG, _P.d_DC).T).sum())
-
-_BACKSTEPPING_FIELDS = {f.name: f for f in dataclasses.fields(bs.ControllerParams)}
-
-
-def _model_option(name: str) -> Any:
-    """The backstepping controller's parameter ``name``: default, unit, range and doc, defined
-    once in :class:`~.backstepping.ControllerParams`, declared here under the same name."""
-    f = _BACKSTEPPING_FIELDS[name]
-    if f.default_factory is not dataclasses.MISSING:
-        return dataclasses.field(default_factory=f.default_factory, metadata=f.metadata)
-    return dataclasses.field(default=f.default, metadata=f.metadata)
+_FORCE_MAX = 3.0 * THRUST_MAX
+_TORQUE_MAX = THRUST_MAX * JET_ARMS
 
 
 @dataclass(frozen=True)
@@ -148,17 +142,7 @@ class PidParams(ParamSet):
         doc="conditional integration: yaw integrates only while |psi_e| is within this angle "
         "(the task's heading tolerance)",
     )
-    mass_error: float = _model_option("mass_error")
-    m11: float = _model_option("m11")
-    m33: float = _model_option("m33")
-    drag: float = _model_option("drag")
-    d_AG: float = _model_option("d_AG")
-    d_DG: float = _model_option("d_DG")
-    d_DC: float = _model_option("d_DC")
-    coriolis: bool = _model_option("coriolis")
-    observer: int = _model_option("observer")
-    bias_feedforward: bool = _model_option("bias_feedforward")
-    ekf: ObserverParams = _model_option("ekf")
+    model: ModelOptions = inline(ModelOptions, "the estimated model and the observer")
 
     def _cross_checks(self) -> list[Problem]:
         """Each axis must be stable on the exact model: T_i > 1/(2ζω_n) (Routh)."""
@@ -177,24 +161,13 @@ class PidParams(ParamSet):
                 )
         return problems
 
-    def backstepping_params(self) -> bs.ControllerParams:
-        """The backstepping parameters with this set's model options (the rest default)."""
-        shared = {name: getattr(self, name) for name in _MODEL_OPTIONS}
-        return bs.ControllerParams(**shared)
-
-
-_MODEL_OPTIONS = tuple(
-    f.name for f in dataclasses.fields(PidParams) if f.name in _BACKSTEPPING_FIELDS
-)
-"""The parameters both controllers share: the estimated model and the observer."""
-
 
 @dataclass(frozen=True)
 class PidModel:
     """Constants derived once from :class:`PidParams`: the estimated model and the gains."""
 
     params: PidParams
-    estimated: bs.ControllerModel  # M̂, ĥ(ν), the observer: exactly the backstepping's
+    estimated: EstimatedModel  # M̂, ĥ(ν), the observer: exactly the backstepping's
     k_p: NDArray[np.float64]  # (surge, sway, yaw) [1/s²]
     k_d: NDArray[np.float64]  # [1/s]
     k_i: NDArray[np.float64]  # [1/s³]
@@ -203,7 +176,7 @@ class PidModel:
     @classmethod
     def from_params(cls, params: PidParams) -> PidModel:
         """Apply the mass error as the backstepping controller does; ``params`` is valid."""
-        estimated = bs.ControllerModel.from_params(params.backstepping_params())
+        estimated = EstimatedModel.from_options(params.model)
         gains = np.array([params.surge.k(), params.sway.k(), params.yaw.k()])  # axis × (p, d, i)
         k_p, k_d, k_i = (gains[:, j].copy() for j in range(3))
         mass = np.array([estimated.m11, estimated.m11, estimated.m33])
@@ -215,12 +188,12 @@ class PidState:
     """The controller's memory: the integral and the estimator (observer, last position fix)."""
 
     integral: NDArray[np.float64]  # w = (w_x, w_y) in {I} [m/s²], w_ψ [rad/s²]
-    estimator: bs.ControllerState  # the backstepping controller's observer state, reused
+    estimator: Estimator  # the state estimate (observer, last position fix)
 
 
 def controller_init() -> PidState:
     """The state before the first sample: zero integral; the observer starts at its inputs."""
-    return PidState(integral=np.zeros(3), estimator=bs.controller_init())
+    return PidState(integral=np.zeros(3), estimator=Estimator())
 
 
 @dataclass(frozen=True)
@@ -298,10 +271,10 @@ def _clamp(model: PidModel, w: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-@bs.guarded
+@guarded
 def control_step(
-    model: PidModel, state: PidState, inputs: bs.ControllerInputs, dt: float
-) -> tuple[PidState, bs.ControllerOutputs]:
+    model: PidModel, state: PidState, inputs: ControllerInputs, dt: float
+) -> tuple[PidState, ControllerOutputs]:
     """One controller sample ``dt`` after the previous one: τ_cmd for the allocator.
 
     The integral first takes this sample's error (backward Euler) if the error is within the
@@ -316,11 +289,9 @@ def control_step(
         and ``state`` is untouched.
     """
     p = model.params
-    # The estimate is the backstepping controller's own (one implementation of the fix logic).
-    estimator, est = bs._estimate(model.estimated, state.estimator, inputs, dt)
-    bias_b = None
-    if p.observer and p.bias_feedforward:
-        bias_b = np.array([*(rotation(est[2]).T @ est[6:8]), est[8]])
+    estimator, est = estimate(model.estimated, state.estimator, inputs, dt)
+    bias = bias_in_body(p.model, est.tolist())
+    bias_b = None if bias is None else np.array(bias)
     eta, nu = est[:3], est[3:6]
     ref_pose, ref_vel = inputs.reference_pose, inputs.reference_velocity
 
@@ -348,4 +319,4 @@ def control_step(
         terms = law(model, w_new, eta, nu, ref_pose, ref_vel, bias_b)
     tau_cmd, _, _ = _saturate(p, terms.tau)
     new_state = evolve(state, integral=w_new, estimator=estimator)
-    return new_state, bs.ControllerOutputs(tau_cmd, terms.error, terms.energy, est)
+    return new_state, ControllerOutputs(tau_cmd, terms.error, terms.energy, est)

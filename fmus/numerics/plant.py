@@ -25,10 +25,11 @@ from numpy.typing import NDArray
 from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
 from .errors import InputError, Problem, all_finite
 from .geometry import column_positions, control_matrix, jet_load
-from .hydrodynamics import drag_load, mass_diagonal
-from .jets import angle_rate1, thrust_rate1, wrap1, wrap_array
-from .kinematics import wrap_angle
+from .hydrodynamics import coriolis_load, drag_load, mass_diagonal
+from .jets import angle_rate_scalar, thrust_rate_scalar
+from .kinematics import wrap_angle, wrap_angles
 from .parameters import JETS, ParamSet, group, param, per_jet
+from .platform import ADDED_MASS, D_AG, D_DC, D_DG, DRAG, INERTIA_ZZ, MASS, THRUST_MAX
 from .records import evolve
 from .sensors import draw_noise
 
@@ -157,19 +158,19 @@ class PlantParams(ParamSet):
 
     initial: InitialPose = group(InitialPose, "initial state")
     seed: int = param(1, ge=0, le=2**31 - 1, doc="seed of the one generator behind every draw")
-    mass: float = param(425_000.0, unit="kg", gt=0.0, doc="platform mass m")
+    mass: float = param(MASS, unit="kg", gt=0.0, doc="platform mass m")
     added_mass: float = param(
-        0.8 * 425_000.0 / 3.0,
+        ADDED_MASS,
         unit="kg",
         ge=0.0,
         doc="added mass of one column, C_a ρ V_col (C_a 0.8, V_col m/3ρ)",
     )
-    inertia_zz: float = param(1.49e8, unit="kg.m2", gt=0.0, doc="yaw moment of inertia I_zz")
-    d_AG: float = param(27.64, unit="m", gt=0.0, doc="distance from G to column A")
-    d_DG: float = param(13.82, unit="m", gt=0.0, doc="distance from G to D, the BC midpoint")
-    d_DC: float = param(17.50, unit="m", gt=0.0, doc="distance from D to columns B and C")
+    inertia_zz: float = param(INERTIA_ZZ, unit="kg.m2", gt=0.0, doc="yaw moment of inertia I_zz")
+    d_AG: float = param(D_AG, unit="m", gt=0.0, doc="distance from G to column A")
+    d_DG: float = param(D_DG, unit="m", gt=0.0, doc="distance from G to D, the BC midpoint")
+    d_DC: float = param(D_DC, unit="m", gt=0.0, doc="distance from D to columns B and C")
     drag: float = param(
-        11_316.0, unit="N.s2/m2", ge=0.0, doc="Morison drag constant k_d = ½ρ C_d A_p of one column"
+        DRAG, unit="N.s2/m2", ge=0.0, doc="Morison drag constant k_d = ½ρ C_d A_p of one column"
     )
     coriolis: bool = param(True, doc="include the Coriolis load c(ν) (the paper neglects it)")
     water_density: float = param(1025.0, unit="kg/m3", gt=0.0, doc="sea-water density ρ")
@@ -178,7 +179,7 @@ class PlantParams(ParamSet):
     )
     tau_thrust: float = param(1.0, unit="s", gt=0.0, doc="jet thrust time constant τ_J")
     tau_angle: float = param(1.25, unit="s", gt=0.0, doc="jet angle time constant τ_φ")
-    thrust_max: float = param(20_000.0, unit="N", gt=0.0, doc="jet thrust limit J_max")
+    thrust_max: float = param(THRUST_MAX, unit="N", gt=0.0, doc="jet thrust limit J_max")
     angle_rate_max: float = param(
         0.84, unit="rad/s", gt=0.0, display_unit="deg/s", doc="jet angle-rate limit"
     )
@@ -247,6 +248,7 @@ _ETA, _NU, _J, _PHI, _E, _XI = (
     slice(15, 19),
 )
 _N_STATE = 19
+_WAVE_X, _WAVE_PSI = 16, 18  # ξ₂ of each wave axis: the displacement along the waves, the yaw
 
 
 @dataclass(frozen=True)
@@ -295,12 +297,8 @@ class PlantModel:
             wave_direction=params.waves.direction + params.sea_rotation,
         )
 
-    def jets_failed(self, t: float) -> NDArray[np.bool_]:
+    def jets_failed(self, t: float) -> list[bool]:
         """Which jets have failed by time ``t``."""
-        return np.array(self.jets_failed1(t))
-
-    def jets_failed1(self, t: float) -> list[bool]:
-        """:meth:`jets_failed` as Python booleans."""
         return [tf >= 0.0 and t >= tf - _EPS_T for tf in self.fail_times]
 
     def gnss_lost(self, t: float) -> bool:
@@ -398,8 +396,8 @@ def _derivative(
     their scalar forms. ``x`` and the result are the state vector as a list.
     """
     p = model.params
-    _, _, psi, u, v, r = x[:6]
-    thrust, angle = x[6:9], x[9:12]
+    psi, (u, v, r) = x[_ETA][2], x[_NU]
+    thrust, angle = x[_J], x[_PHI]
     c, s = math.cos(psi), math.sin(psi)
     ang_c = model.current_direction - psi
     u_c, v_c = env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)
@@ -408,8 +406,8 @@ def _derivative(
     jx, jy, jn = jet_load(model.B_rows, thrust, angle)
     fx, fy, n = fx + ex + jx, fy + ey + jy, n + en + jn
     if p.coriolis:
-        m = model.m11
-        fx, fy = fx + m * v * r, fy - m * u * r
+        c0, c1 = coriolis_load(model.m11, u, v, r)
+        fx, fy = fx + c0, fy + c1
     jp = [max(j, 0.0) for j in thrust]
     dx = [
         c * u - s * v,
@@ -419,11 +417,11 @@ def _derivative(
         fy / model.m11,
         n / model.m33,
         *(
-            thrust_rate1(j, k, p.thrust_max, p.tau_thrust)
+            thrust_rate_scalar(j, k, p.thrust_max, p.tau_thrust)
             for j, k in zip(thrust, thrust_cmd, strict=True)
         ),
         *(
-            angle_rate1(a, k, p.tau_angle, p.angle_rate_max)
+            angle_rate_scalar(a, k, p.tau_angle, p.angle_rate_max)
             for a, k in zip(angle, angle_cmd, strict=True)
         ),
         jp[0] * jp[0] + jp[1] * jp[1] + jp[2] * jp[2],
@@ -431,7 +429,7 @@ def _derivative(
         (_pow15(jp[0]) + _pow15(jp[1]) + _pow15(jp[2])) / model.nozzle_factor,
     ]
     if p.waves.first_order:
-        return dx + model.waves.derivative1(x[15:19], wave_noise)
+        return dx + model.waves.derivative_scalar(x[_XI], wave_noise)
     return [*dx, 0.0, 0.0, 0.0, 0.0]
 
 
@@ -451,7 +449,7 @@ def _rk4(
     h = (t1 - t0) / n
     half, sixth = h / 2, h / 6.0
     env = (state.current_speed, state.drift_force)
-    failed = model.jets_failed1(t0)
+    failed = model.jets_failed(t0)
     cmd = [0.0 if off else c for off, c in zip(failed, thrust_cmd, strict=True)]
     x = state.x.tolist()
     args = (cmd, angle_cmd, env, state.gusts, state.wave_noise.tolist())
@@ -523,17 +521,17 @@ def _measured_xy(model: PlantModel, state: PlantState) -> NDArray[np.float64]:
 
 def _pose(model: PlantModel, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Pose in {I}, with the first-order wave motion when it is on (heading unwrapped)."""
-    return np.array(_pose1(model, x.tolist()))
+    return np.array(_pose_scalar(model, x.tolist()))
 
 
-def _pose1(model: PlantModel, x: list[float]) -> list[float]:
+def _pose_scalar(model: PlantModel, x: list[float]) -> list[float]:
     """:func:`_pose` of the state as a list."""
-    pose = x[0:3]
+    pose = x[_ETA]
     if model.params.waves.first_order:
         beta = model.wave_direction
-        pose[0] += math.cos(beta) * x[16]
-        pose[1] += math.sin(beta) * x[16]
-        pose[2] += x[18]
+        pose[0] += math.cos(beta) * x[_WAVE_X]
+        pose[1] += math.sin(beta) * x[_WAVE_X]
+        pose[2] += x[_WAVE_PSI]
     return pose
 
 
@@ -583,7 +581,7 @@ def initial_state(model: PlantModel, t0: float, rng: np.random.Generator) -> Pla
     x[_ETA] = (i.x, i.y, i.psi)
     x[_NU] = (i.u, i.v, i.r)
     x[_J] = p.jet_thrust0
-    x[_PHI] = wrap_array(np.array(p.jet_angle0))
+    x[_PHI] = wrap_angles(np.array(p.jet_angle0))
     state = PlantState(
         t=t0,
         t0=t0,
@@ -642,7 +640,7 @@ def step(
         if abs(t_next - t_end) <= _EPS_T:
             t_next = t_end
         x = _rk4(model, state, state.t, t_next, thrust, angle)
-        x[9:12] = map(wrap1, x[9:12])  # the jet angles φ
+        x[_PHI] = map(wrap_angle, x[_PHI])  # the jet angles φ
         state = _process_events(model, evolve(state, t=t_next, x=np.array(x)), rng)
     return state
 
@@ -650,7 +648,8 @@ def step(
 def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
     """Everything the plant publishes at ``state.t``."""
     x = state.x.tolist()  # on Python floats, element by element as the vector forms
-    pose = _pose1(model, x)
+    pose = _pose_scalar(model, x)
+    pose_psi = x[_ETA][2]  # the heading of the rigid body (without wave motion)
     noise = state.noise.tolist()
     meas = [a + n for a, n in zip(pose, noise, strict=False)]  # the first 3 of 6
     gnss_ok = state.held_xy is None
@@ -658,7 +657,7 @@ def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
         meas[:2] = state.held_xy.tolist()
     pose[2] = wrap_angle(pose[2])
     meas[2] = wrap_angle(meas[2])
-    velocity = x[3:6]
+    velocity = x[_NU]
     env = (state.current_speed, state.drift_force)
     return PlantOutputs(
         pose=np.array(pose),
@@ -666,12 +665,14 @@ def outputs(model: PlantModel, state: PlantState) -> PlantOutputs:
         pose_meas=np.array(meas),
         velocity_meas=np.array([v + n for v, n in zip(velocity, noise[3:], strict=True)]),
         gnss_ok=gnss_ok,
-        jet_thrust=np.array(x[6:9]),
-        jet_angle=np.array(x[9:12]),
-        jet_ok=np.array([not failed for failed in model.jets_failed1(state.t)]),
-        tau_c=np.array(jet_load(model.B_rows, x[6:9], x[9:12])),
-        tau_env=np.array(_env_load(model, env, state.t, x[2], x[3], x[4], state.gusts)),
-        energy=np.array(x[12:15]),
+        jet_thrust=np.array(x[_J]),
+        jet_angle=np.array(x[_PHI]),
+        jet_ok=np.array([not failed for failed in model.jets_failed(state.t)]),
+        tau_c=np.array(jet_load(model.B_rows, x[_J], x[_PHI])),
+        tau_env=np.array(
+            _env_load(model, env, state.t, pose_psi, velocity[0], velocity[1], state.gusts)
+        ),
+        energy=np.array(x[_E]),
         sea=np.array(_sea(model, state)),
     )
 

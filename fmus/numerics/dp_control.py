@@ -1,0 +1,234 @@
+"""What every DP controller of the suite shares: its inputs and outputs, the input guard, the
+estimated model and the state estimate.
+
+The backstepping controller (:mod:`.backstepping`), the model-based PID (:mod:`.pid`) and the
+model-based MPC (:mod:`.model_based_mpc`) read the same inputs (:class:`ControllerInputs`: the
+measured pose and velocity, the actual control load τ_c, the reference), publish the same
+outputs (:class:`ControllerOutputs`), assume the same model of the platform
+(:class:`ModelOptions` → :class:`EstimatedModel`: M̂ = (1 + e_m)·diag(m11, m11, m33), the Morison
+drag q̂ with zero current, the Coriolis load ĉ) and estimate the state the same way
+(:func:`estimate`: the measurements, or the EKF of :mod:`.observer`). A controller step is a
+function ``step(model, state, inputs, dt) -> (state, outputs)`` wrapped by :func:`guarded`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..interfaces import CONTROLLER_INPUTS
+from .errors import InputError, Problem, all_finite
+from .geometry import column_positions
+from .hydrodynamics import calm_water_jacobian, calm_water_load
+from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
+from .parameters import ParamSet, group, param
+from .platform import D_AG, D_DC, D_DG, DRAG, M11, M33
+from .records import evolve
+
+__all__ = [
+    "ControllerInputs",
+    "ControllerOutputs",
+    "EstimatedModel",
+    "Estimator",
+    "ModelOptions",
+    "bias_in_body",
+    "estimate",
+    "guarded",
+]
+
+
+@dataclass(frozen=True)
+class ModelOptions(ParamSet):
+    """The controller's model of the platform and its state estimate; every controller inlines
+    these (same names, defaults, ranges and meaning), so a Table II sweep of ``mass_error``
+    treats them alike."""
+
+    mass_error: float = param(
+        0.0, gt=-1.0, doc="relative error e_m of the mass estimate: m_hat = (1 + e_m) m"
+    )
+    m11: float = param(M11, unit="kg", gt=0.0, doc="nominal surge/sway mass m + 3 m_a")
+    m33: float = param(M33, unit="kg.m2", gt=0.0, doc="nominal yaw inertia I_zz + m_a sum r^2")
+    drag: float = param(
+        DRAG, unit="N.s2/m2", ge=0.0, doc="nominal Morison drag constant k_d of one column"
+    )
+    d_AG: float = param(D_AG, unit="m", gt=0.0, doc="distance from G to column A (drag model)")
+    d_DG: float = param(D_DG, unit="m", gt=0.0, doc="distance from G to D (drag model)")
+    d_DC: float = param(D_DC, unit="m", gt=0.0, doc="distance from D to B, C (drag model)")
+    coriolis: bool = param(True, doc="the model (and the law) include the Coriolis load c(nu)")
+    observer: int = param(0, ge=0, le=1, doc="0 = measurements straight to the law, 1 = EKF")
+    bias_feedforward: bool = param(
+        True, doc="with the observer on, cancel its bias estimate in tau_des"
+    )
+    ekf: ObserverParams = group(ObserverParams, "observer (EKF) noise settings")
+
+
+@dataclass(frozen=True)
+class EstimatedModel:
+    """Constants derived once from :class:`ModelOptions`: the estimated model."""
+
+    options: ModelOptions
+    m11: float  # m̂11 = (1 + e_m)·m11 [kg]
+    m33: float  # m̂33 = (1 + e_m)·m33 [kg·m²]
+    positions: NDArray[np.float64]  # column positions in {B} [m], (3, 2)
+    observer: ObserverModel
+    position_rows: list[list[float]]  # positions.tolist(), for the laws
+
+    @classmethod
+    def from_options(cls, options: ModelOptions) -> EstimatedModel:
+        """Apply the mass error; ``options`` was validated on construction."""
+        scale = 1.0 + options.mass_error
+        positions = column_positions(options.d_AG, options.d_DG, options.d_DC)
+        m11, m33 = scale * options.m11, scale * options.m33
+        observer = ObserverModel(options.ekf, m11, m33, positions, options.drag, options.coriolis)
+        return cls(options, m11, m33, positions, observer, positions.tolist())
+
+    def hydro(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """h(ν) = q̂(ν) (+ ĉ(ν)): the modelled load, zero current [N, N, N·m]."""
+        o = self.options
+        return calm_water_load(o.drag, self.positions, self.m11, nu, o.coriolis)
+
+    def hydro_jacobian(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂h/∂ν, analytic."""
+        o = self.options
+        return calm_water_jacobian(o.drag, self.positions, self.m11, nu, o.coriolis)
+
+
+@dataclass(frozen=True)
+class ControllerInputs:
+    """What a controller reads at a sample: measurements, actual τ_c, reference."""
+
+    pose_meas: NDArray[np.float64]
+    velocity_meas: NDArray[np.float64]
+    tau_c: NDArray[np.float64]
+    reference_pose: NDArray[np.float64]
+    reference_velocity: NDArray[np.float64]
+    gnss_ok: bool = True
+
+    def vectors(self) -> tuple[NDArray[np.float64], ...]:
+        """The input vectors, in the order of :meth:`named`."""
+        return (
+            self.pose_meas,
+            self.velocity_meas,
+            self.tau_c,
+            self.reference_pose,
+            self.reference_velocity,
+        )
+
+    def named(self) -> list[tuple[str, float]]:
+        """Every input as (name, value): ``pose_meas.x``, …, ``reference.r``."""
+        return [
+            (name, float(value))
+            for signals, values in zip(CONTROLLER_INPUTS, self.vectors(), strict=True)
+            for name, value in zip(signals.names, values, strict=True)
+        ]
+
+    def check(self) -> None:
+        """Raise :class:`InputError` naming every non-finite input."""
+        if all_finite(self.vectors()):  # the common case, fast
+            return
+        problems = [
+            Problem(name, value, "must be finite")
+            for name, value in self.named()
+            if not math.isfinite(value)
+        ]
+        if problems:
+            raise InputError(problems)
+
+    def largest(self) -> tuple[str, float]:
+        """The input of largest magnitude, (name, value)."""
+        return max(self.named(), key=lambda item: abs(item[1]))
+
+
+@dataclass(frozen=True)
+class ControllerOutputs:
+    """What a controller publishes."""
+
+    tau_cmd: NDArray[np.float64]
+    error: NDArray[np.float64]
+    lyapunov: float
+    estimate: NDArray[np.float64]  # (x, y, ψ, u, v, r, b_x, b_y, b_n)
+
+    def finite(self) -> bool:
+        """Every output is finite."""
+        vectors = (self.tau_cmd, self.error, self.estimate)
+        return math.isfinite(self.lyapunov) and all_finite(vectors)
+
+
+StateT = TypeVar("StateT")
+ModelT = TypeVar("ModelT")
+OutputsT = TypeVar("OutputsT", bound=ControllerOutputs)
+Step = Callable[[ModelT, StateT, ControllerInputs, float], tuple[StateT, OutputsT]]
+
+
+def guarded(step: Step[ModelT, StateT, OutputsT]) -> Step[ModelT, StateT, OutputsT]:
+    """A controller step that refuses bad inputs before and after the law, never mid-way.
+
+    Non-finite inputs are refused first; inputs so large that the law overflows (|error| ≳ 1e150
+    squared in the Lyapunov function) are refused after it, naming the largest input, instead
+    of publishing inf. Either way :class:`InputError` is raised and no state is returned.
+    """
+
+    @functools.wraps(step)
+    def run(
+        model: ModelT, state: StateT, inputs: ControllerInputs, dt: float
+    ) -> tuple[StateT, OutputsT]:
+        inputs.check()
+        with np.errstate(over="ignore", invalid="ignore"):
+            new_state, outputs = step(model, state, inputs, dt)
+        if not outputs.finite():
+            name, value = inputs.largest()
+            raise InputError(
+                [Problem(name, value, "too large: the control law overflows (outputs not finite)")],
+                kind="input out of range",
+            )
+        return new_state, outputs
+
+    return run
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """The state estimate's memory: the observer and the last position fix it fused."""
+
+    observer: ObserverState | None = None
+    last_fix: tuple[float, float] | None = None
+
+
+def estimate(
+    model: EstimatedModel, state: Estimator, inputs: ControllerInputs, dt: float
+) -> tuple[Estimator, NDArray[np.float64]]:
+    """The pose, velocity and bias (9,) the law uses: the observer's, or the measurements
+    (zero bias) with ``observer`` off."""
+    if not model.options.observer:
+        return state, np.concatenate([inputs.pose_meas, inputs.velocity_meas, np.zeros(3)])
+    fix = (float(inputs.pose_meas[0]), float(inputs.pose_meas[1]))
+    # A repeated position is no new fix: a held GNSS output (dropout) is not fused again.
+    new_fix = inputs.gnss_ok and fix != state.last_fix
+    if state.observer is None:
+        obs = observer_init(model.observer, inputs.pose_meas, inputs.velocity_meas)
+    else:
+        obs = observer_step(
+            model.observer,
+            state.observer,
+            inputs.pose_meas,
+            inputs.velocity_meas,
+            inputs.tau_c,
+            dt,
+            position_valid=new_fix,
+        )
+    return evolve(state, observer=obs, last_fix=fix), obs.x.copy()
+
+
+def bias_in_body(options: ModelOptions, est: list[float]) -> list[float] | None:
+    """R(ψ)ᵀ(b_x, b_y) and b_n of an estimate (as a list), the load a law cancels when the
+    observer and its bias feed-forward are on; None otherwise."""
+    if not (options.observer and options.bias_feedforward):
+        return None
+    c, s = math.cos(est[2]), math.sin(est[2])
+    return [c * est[6] + s * est[7], -s * est[6] + c * est[7], est[8]]
