@@ -28,6 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..interfaces import AllocatorSignals as S
 from .errors import InputError, Problem, all_finite
 from .geometry import control_matrix, jet_load
 from .kinematics import wrap_angle, wrap_angles
@@ -355,12 +356,8 @@ class AllocatorOutputs:
     warning: str | None = None
 
 
-_INPUT_NAMES = (
-    ("tau_cmd", ("Fx", "Fy", "Nz")),
-    ("pose_meas", ("x", "y")),
-    ("reference", ("x", "y")),
-    ("jet_angle", JETS),
-)
+_INPUTS = (S.tau_cmd, S.pose_meas, S.reference, S.jet_angle)
+"""The Real inputs, in the order :func:`check_inputs` reads them (their names for messages)."""
 
 
 def check_inputs(inputs: AllocatorInputs) -> None:
@@ -369,9 +366,9 @@ def check_inputs(inputs: AllocatorInputs) -> None:
     if all_finite(values):  # the common case, fast
         return
     problems = [
-        Problem(f"{prefix}.{axis}", float(v), "must be finite")
-        for (prefix, axes), vec in zip(_INPUT_NAMES, values, strict=True)
-        for axis, v in zip(axes, vec, strict=True)
+        Problem(name, float(v), "must be finite")
+        for signals, vec in zip(_INPUTS, values, strict=True)
+        for name, v in zip(signals.names, vec, strict=True)
         if not math.isfinite(v)
     ]
     if problems:

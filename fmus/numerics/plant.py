@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..interfaces import PlantSignals as S
 from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
 from .errors import InputError, Problem, all_finite
 from .geometry import column_positions, control_matrix, jet_load
@@ -603,9 +604,9 @@ def check_commands(thrust_cmd: NDArray[np.float64], angle_cmd: NDArray[np.float6
     Commands beyond the limits are not errors: the jets saturate them.
     """
     problems = [
-        Problem(f"{name}.{jet}", float(v), "must be finite")
-        for name, values in (("jet_thrust_cmd", thrust_cmd), ("jet_angle_cmd", angle_cmd))
-        for jet, v in zip(JETS, values, strict=True)
+        Problem(name, float(v), "must be finite")
+        for signals, values in ((S.jet_thrust_cmd, thrust_cmd), (S.jet_angle_cmd, angle_cmd))
+        for name, v in zip(signals.names, values, strict=True)
         if not math.isfinite(v)
     ]
     if problems:
