@@ -44,7 +44,7 @@ def tau_from_jets(
     B: NDArray[np.float64], thrust: NDArray[np.float64], angle: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """τ_c = B·f_c [N, N, N·m] (eq. 2a) for jet thrusts [N] and angles [rad], shapes (3,)."""
-    return B @ jet_forces(thrust, angle)
+    return np.array(jet_load(B.tolist(), np.asarray(thrust).tolist(), np.asarray(angle).tolist()))
 
 
 def jet_load(
