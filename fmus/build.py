@@ -78,8 +78,10 @@ def _docs(spec: FmuSpec) -> list[Path]:
 
 
 def source_hash(spec: FmuSpec) -> str:
-    """SHA-256 over the carried sources and docs, the model name and the pythonfmu version."""
+    """SHA-256 over the carried sources and docs, the model name, the requirements and the
+    pythonfmu version."""
     digest = hashlib.sha256(f"{spec.model_name}\0pythonfmu {pythonfmu.__version__}\0".encode())
+    digest.update("\0".join(spec.requirements).encode() + b"\0")
     for rel, path in _sources(spec):
         digest.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
     for path in _docs(spec):
@@ -135,12 +137,17 @@ def build_fmu(spec: FmuSpec, dest: Path) -> Path:
         doc.mkdir()
         for md in _docs(spec):
             shutil.copy2(md, doc / md.name)
+        project_files = [entry.parent / package]
+        if spec.requirements:  # resources/requirements.txt: what the host needs beyond numpy
+            requirements = root / "requirements.txt"
+            requirements.write_text("".join(f"{r}\n" for r in ("numpy", *spec.requirements)))
+            project_files.append(requirements)
         try:
             built = Path(
                 FmuBuilder.build_FMU(
                     entry,
                     dest=root / "out",
-                    project_files=[entry.parent / package],
+                    project_files=project_files,
                     documentation_folder=doc,
                 )
             )

@@ -27,6 +27,7 @@ __all__ = [
     "CONTROLLER_INPUTS",
     "JETS",
     "LOAD",
+    "MPC",
     "PLANT",
     "POSE",
     "VELOCITY",
@@ -34,6 +35,7 @@ __all__ = [
     "Axis",
     "ControllerSignals",
     "Interface",
+    "MpcSignals",
     "OspGeneric",
     "OspJet",
     "OspPlanar",
@@ -361,6 +363,54 @@ CONTROLLER_INPUTS = (
     ControllerSignals.reference_velocity,
 )
 """The controller's Real inputs, in the order of the numerics' input vectors."""
+
+
+class MpcSignals:
+    """What the model-based MPC adds to the controller interface: the jets it may plan with (an
+    input a system may leave unconnected: all jets) and the QP solver's record."""
+
+    jet_ok = Signals(
+        "jet_ok",
+        per_jet(),
+        "input",
+        "jet {axis} available: the MPC plans with the available jets' capacity (default all)",
+        bool,
+    )
+    solver = Signals(
+        "mpc",
+        (
+            Axis(
+                "status",
+                doc="0 = the QP was solved; > 0 the saturated LQR command was used "
+                "(1 maximum iterations, 2 infeasible, 3 non-finite result, 4 other)",
+            ),
+            Axis("iterations", doc="the QP solver's iterations at the last solve"),
+            Axis("failures", doc="solves that failed so far (each fell back to the LQR command)"),
+        ),
+        "output",
+        "",
+        int,
+    )
+    solve_time = Signals(
+        "mpc",
+        (
+            Axis(
+                "solve_time", "s", doc="wall time of the last QP solve (benchmarks only: it varies)"
+            ),
+        ),
+        "output",
+        "",
+    )
+
+
+MPC = Interface(
+    (MpcSignals.jet_ok, MpcSignals.solver, MpcSignals.solve_time),
+    (
+        OspGeneric("jet_status", (MpcSignals.jet_ok,)),
+        OspGeneric("mpc", (MpcSignals.solver, MpcSignals.solve_time)),
+    ),
+)
+"""The model-based MPC's additions to :data:`CONTROLLER`."""
 
 
 # ---------------------------------------------------------------- ThrustAllocator

@@ -12,10 +12,11 @@ from __future__ import annotations
 from .allocator import allocator
 from .common import Contract, FmuSpec
 from .controller import controller
+from .mpc import mpc
 from .pid import pid
 from .plant import plant
 
 __all__ = ["CATALOGUE", "Contract", "FmuSpec"]
 
-CATALOGUE: tuple[FmuSpec, ...] = (plant(), controller(), allocator(), pid())
+CATALOGUE: tuple[FmuSpec, ...] = (plant(), controller(), allocator(), pid(), mpc())
 """Every FMU ``build_fmus.py`` builds, in build order."""

@@ -40,6 +40,7 @@ class FmuSpec:
     contract: tuple[Contract, ...]
     osp_groups: tuple[OspGroup, ...]
     doc: str = "README.md"  # its documentation in the wrapper folder (interface table markers)
+    requirements: tuple[str, ...] = ()  # Python packages the host needs beyond numpy
 
 
 def contract(interface: Interface, parameters: type[ParamSet]) -> tuple[Contract, ...]:
@@ -109,8 +110,15 @@ def catalogue_entry(
     interface: Interface,
     parameters: type[ParamSet],
     doc: str = "README.md",
+    requirements: tuple[str, ...] = (),
 ) -> FmuSpec:
     """The catalogue entry of an FMU from its interface and parameter set."""
     return FmuSpec(
-        model_name, package, module, contract(interface, parameters), osp_groups(interface), doc
+        model_name,
+        package,
+        module,
+        contract(interface, parameters),
+        osp_groups(interface),
+        doc,
+        requirements,
     )
