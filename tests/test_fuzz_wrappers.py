@@ -16,6 +16,7 @@ from pythonfmu.enums import Fmi2Status
 
 from fmus.allocator.thrust_allocator import ThrustAllocator
 from fmus.controller.backstepping_controller import BacksteppingController
+from fmus.controller.model_based_mpc_controller import ModelBasedMpcController
 from fmus.controller.model_based_pid_controller import ModelBasedPidController
 from fmus.fmi.slave import SuiteSlave
 from fmus.plant.vereniki_plant import VerenikiPlant
@@ -25,6 +26,7 @@ WRAPPERS: dict[str, type[SuiteSlave]] = {
     "plant": VerenikiPlant,
     "controller": BacksteppingController,
     "pid": ModelBasedPidController,
+    "mpc": ModelBasedMpcController,
     "allocator": ThrustAllocator,
 }
 HOSTILE = [math.nan, math.inf, -math.inf, 1e30, -1e30, -5e3, 1e300]

@@ -47,11 +47,9 @@ def _env(fmu_dir: Path) -> dict[str, str]:
     return {**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)}
 
 
-@pytest.fixture(scope="module")
-def exported(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("export")
+def _export(scenario: str, fmu_dir: Path, out: Path) -> Path:
     proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", "-q", "export", "paper-b", str(out)],
+        [sys.executable, "-m", "orchestrator", "-q", "export", scenario, str(out)],
         cwd=ROOT,
         env=_env(fmu_dir),
         capture_output=True,
@@ -61,6 +59,17 @@ def exported(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     assert proc.returncode == 0, proc.stderr
     return out
+
+
+@pytest.fixture(scope="module")
+def exported(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _export("paper-b", fmu_dir, tmp_path_factory.mktemp("export"))
+
+
+@pytest.fixture(scope="module")
+def exported_mpc(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """paper-mpc exported: the model-based MPC (OSQP in the engines' Python) in the loop."""
+    return _export("paper-mpc", fmu_dir, tmp_path_factory.mktemp("export-mpc"))
 
 
 def _third_party(script: str, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -204,6 +213,16 @@ def _ecos_cli(ssp: Path, out: Path, host_env: bool) -> subprocess.CompletedProce
         timeout=600,
         check=False,
     )
+
+
+def test_the_mpc_runs_the_same_in_libcosim_ecos_and_our_jacobi(
+    exported_mpc: Path, fmu_dir: Path, tmp_path: Path
+) -> None:
+    ours = _ours(exported_mpc / "OspSystemStructure.xml", fmu_dir, tmp_path)
+    lib = _libcosim(exported_mpc / "OspSystemStructure.xml", tmp_path / "lib-osp.csv")
+    ecos = _ecos(exported_mpc / "vereniki.ssp", tmp_path / "ecos.csv")
+    _same_trajectory(ours, lib)
+    _same_trajectory(lib, ecos)
 
 
 def test_same_trajectory_in_ecos(exported: Path, tmp_path: Path) -> None:

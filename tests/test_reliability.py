@@ -137,6 +137,14 @@ REFUSED_BY_AN_FMU = [
         "controller",
         ["reference.y = -1e+200", "too large: the control law overflows"],
     ),
+    # the model-based MPC, in its system
+    ("paper-mpc", "controller.mpc.horizon=0", "controller", ["mpc.horizon = 0", ">= 1"]),
+    (
+        "paper-mpc",
+        "controller.reference.x=1e200",
+        "controller",
+        ["reference.x = 1e+200", "too large: the MPC's command overflows"],
+    ),
 ]
 REFUSED_BY_THE_SCENARIO = [
     ("plant.mass=nan", "parameters.plant.mass", "nan is not a valid Real value"),

@@ -51,6 +51,7 @@ from .dp_control import (
     estimate,
     guarded,
 )
+from .errors import InputError, Problem
 from .geometry import control_matrix
 from .kinematics import wrap_angle
 from .mpc import MpcParams, MpcSolver
@@ -215,7 +216,14 @@ def control_step(
             model, e, inputs.tau_c.tolist(), reference, inputs.reference_velocity.tolist()
         )
         available = np.array(getattr(inputs, "jet_ok", (True, True, True)), dtype=bool)
-        solution = model.solver.solve(s, np.array(state.accel), e[2], h, available)
+        try:
+            solution = model.solver.solve(s, np.array(state.accel), e[2], h, available)
+        except InputError:  # the QP's vectors overflow: name the input to blame, as the guard
+            name, value = inputs.largest()
+            raise InputError(
+                [Problem(name, value, "too large: the MPC's command overflows")],
+                kind="input out of range",
+            ) from None
         failed = solution.status != 0
         if failed and state.status == 0:
             warning = (
