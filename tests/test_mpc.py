@@ -24,7 +24,6 @@ from fmus.controller.model_based_mpc_controller import ModelBasedMpcController
 from fmus.docs import interface_table
 from fmus.numerics import model_based_mpc as mbm
 from fmus.numerics.allocation import pseudo_inverse
-from fmus.numerics.dp_control import ControllerInputs
 from fmus.numerics.errors import InputError, ParameterError
 from fmus.numerics.geometry import control_matrix
 from fmus.numerics.kinematics import rotation

@@ -173,8 +173,6 @@ def require_solver() -> None:
 # ---------------------------------------------------------------- parameters
 
 
-
-
 @dataclass(frozen=True)
 class MpcParams(ParamSet):
     """Every number of the MPC's core; nested by the controller as group ``mpc``.
