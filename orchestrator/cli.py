@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import datetime
 import logging
 import os
 import subprocess
@@ -18,10 +19,17 @@ from pathlib import Path
 from typing import Any
 
 from .export import export_scenario
-from .report import TableOneRow, format_table_one
+from .report import TableOneRow, format_table_one_extended, write_table_one
 from .run import RunError, run_scenario
-from .scenario import ScenarioError, builtin_scenarios, load_scenario
-from .sweep import load_sweep, run_sweep, table_two
+from .scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
+from .sweep import (
+    DIRECTION_KEY,
+    direction_table,
+    format_direction_table,
+    load_sweep,
+    run_sweep,
+    table_two,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -31,6 +39,16 @@ else:  # pragma: no cover - Python 3.10
 __all__ = ["main"]
 
 PAPER_CASES = (("A", "paper-a", "paper-a-tul"), ("B", "paper-b", "paper-b-tul"))
+"""Table I's cases, in the paper's order: (case, scenario without TUL, scenario with TUL)."""
+
+COMPARISON_CONTROLLERS: tuple[tuple[str, str], ...] = (("model-based PID", "paper-pid"),)
+"""The controllers ``compare`` runs beside the paper's cases: (Table I row label, scenario).
+
+Each is one run of the paper's task and one row of Table I, without a TUL variant. A
+model-based MPC is one more entry, ``("model-based linear MPC", "paper-mpc")``. An entry whose
+scenario is not a built-in, or does not load (its FMU not built, say), is not run: ``compare``
+warns, notes it under the table and runs the rest; the paper's four cases must load.
+"""
 
 
 def _value(text: str) -> Any:
@@ -78,9 +96,16 @@ def _print_metrics(result: Any) -> None:
         else (f"{m.energy_thrust_squared_kN2s:.4g} kN²·s")
     )
     weak = ", ".join(m.weak_reasons) if m.weak_positioning else "no"
+    first = "first entry never"
+    if m.first_entry_time is not None:
+        exits = m.exits_after_first_entry
+        first = (
+            f"first entry {m.first_entry_time:.1f} s, {exits} exit{'' if exits == 1 else 's'} "
+            f"after it, peak {m.peak_distance_after_first_entry_m:.1f} m after it"
+        )
     print(f"run folder: {result.run_dir}")
     print(
-        f"energy {energy} | entry {entry} | weak positioning: "
+        f"energy {energy} | entry {entry} | {first} | weak positioning: "
         f"{weak} | wall {result.wall_time:.1f} s"
     )
     for w in m.windows:
@@ -135,7 +160,7 @@ def _cmd_host_env(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, overrides=_overrides(args.set or [], None))
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
     rows = run_sweep(
         sweep,
@@ -149,8 +174,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     failed = int((rows["status"] != "ok").sum()) if len(rows) else 0
     if not args.quiet:
         print(f"{len(rows)} cases in {out / 'cases.csv'} ({failed} failed)")
+        if sweep.overrides:
+            fixed = ", ".join(f"{key} = {value!r}" for key, value in sweep.overrides.items())
+            print(f"every case with {fixed}")
         if "controller.mass_error" in rows.columns:
             print(table_two(rows).drop(columns="success_rate_by_error").to_string(index=False))
+        if DIRECTION_KEY in rows.columns:
+            print(format_direction_table(direction_table(rows)))
     if "allocator.tul.a" in rows.columns and len(rows):
         from .plots import plot_sweep_curve  # noqa: PLC0415 - matplotlib only when plotting
 
@@ -171,26 +201,83 @@ def _bench(argv: Sequence[str]) -> int:
     return subprocess.run([sys.executable, str(BENCH), *argv], check=False).returncode
 
 
+def _thrust_max(scenario: Scenario, default: float = 20_000.0) -> float:
+    """J_max [N] of the scenario's plant: the scenario's value, else the model's start."""
+    given = scenario.parameters.get("plant", {}).get("thrust_max")
+    if given is None:
+        try:
+            model = scenario.system.simulator("plant").model
+        except KeyError:
+            return default
+        given = next((v.start for v in model.modelVariables if v.name == "thrust_max"), None)
+    return default if given is None else float(given)
+
+
+def _comparison_controllers() -> tuple[list[tuple[str, Scenario]], list[str]]:
+    """The :data:`COMPARISON_CONTROLLERS` that load, and a note for each one that does not."""
+    loaded, notes = [], []
+    builtins = builtin_scenarios()
+    for label, name in COMPARISON_CONTROLLERS:
+        if name not in builtins:
+            notes.append(f"{label}: not run, there is no built-in scenario {name!r}")
+            continue
+        try:
+            loaded.append((label, load_scenario(name)))
+        except ScenarioError as err:
+            notes.append(f"{label}: not run, its scenario does not load: {err}")
+    return loaded, notes
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
-    rows = []
-    for case, plain, tul in PAPER_CASES:
-        results = []
-        for name in (plain, tul):
-            out = Path(args.out) / name if args.out else None
-            result = run_scenario(name, out=out, progress=not args.quiet)
-            if not args.quiet:
-                _print_metrics(result)
-            results.append(result.metrics)
-        rows.append(
-            TableOneRow(
-                case,
-                results[0].energy_thrust_squared_kN2s,
-                results[1].energy_thrust_squared_kN2s,
-                results[0].weak_positioning,
-                results[1].weak_positioning,
-            )
-        )
-    print(format_table_one(rows))
+    from .figures import write_paper_figures  # noqa: PLC0415 - matplotlib only when plotting
+
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("runs") / f"compare-{stamp}"
+    # every scenario is loaded (checked) before the first run: a mistake costs no run time
+    paper = {name: load_scenario(name) for _, *names in PAPER_CASES for name in names}
+    controllers, notes = _comparison_controllers()
+    for note in notes:
+        print(f"warning: compare: {note}", file=sys.stderr)
+    results = {}
+    for scenario in [*paper.values(), *(s for _, s in controllers)]:
+        result = run_scenario(scenario, out=out / scenario.name, progress=not args.quiet)
+        if not args.quiet:
+            _print_metrics(result)
+        results[scenario.name] = result
+    rows = [
+        TableOneRow.from_metrics(case, results[a].metrics, results[b].metrics, (a, b))
+        for case, a, b in PAPER_CASES
+    ]
+    rows += [
+        TableOneRow.from_metrics(label, results[s.name].metrics, None, (s.name,))
+        for label, s in controllers
+    ]
+    first = paper[PAPER_CASES[0][1]]
+    written = write_paper_figures(
+        {name: result.signals for name, result in results.items()},
+        out,
+        PAPER_CASES,
+        target=first.target,
+        radius=first.radius,
+        thrust_max=_thrust_max(first),
+        seed=first.seed,
+    )
+    conditions = {
+        "runs": ", ".join(results) + " (their folders beside this file)",
+        "seed": first.seed,
+        "duration [s]": first.duration,
+        "communication step [s]": first.step,
+        "target": f"centre ({first.target[0]:g}, {first.target[1]:g}) m, r = {first.radius:g} m",
+        "written": datetime.datetime.now().isoformat(timespec="seconds"),
+    }
+    written += write_table_one(out, rows, conditions=conditions, notes=notes)
+    print(format_table_one_extended(rows))
+    for note in notes:
+        print(f"note: {note}")
+    print(f"run folders: {', '.join(str(r.run_dir) for r in results.values())}")
+    print("files written:")
+    for path in written:
+        print(f"  {path}")
     return 0
 
 
@@ -257,14 +344,28 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
     )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="INSTANCE.VARIABLE=VALUE",
+        help="override a parameter in every case (repeatable; changes the case ids)",
+    )
     p.set_defaults(func=_cmd_sweep)
     sub.add_parser(
         "bench", help="time every engine on the same FMUs (benchmarks/bench.py; see its --help)"
     )
     p = sub.add_parser(
-        "compare", parents=[common], help="run the four paper cases and print Table I"
+        "compare",
+        parents=[common],
+        help="run the paper's four cases and the comparison controllers; write Fig. 4-8 and "
+        "Table I, print Table I",
     )
-    p.add_argument("--out", type=Path, help="folder for the four run folders")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="folder of the run folders, the figures and table1.md/.csv "
+        "(default runs/compare-<time>)",
+    )
     p.set_defaults(func=_cmd_compare)
     return parser
 

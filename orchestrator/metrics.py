@@ -17,6 +17,15 @@ target centre; r the target radius):
   outside (the run ends outside, or re-exits and never comes back). A run that starts inside and
   never leaves has t_in = t0. It is resolved to one sample (no interpolation between samples): the
   true crossing lies in (t_(k_in − 1), t_(k_in)].
+- **first entry time**: the time t_(k_1) of the first inside sample k_1 (t0 for a run that
+  starts inside); None if no sample is inside. t_in ≥ it, equal when the platform never leaves
+  after it; resolved to one sample like t_in.
+- **exits after the first entry**: the number of inside → outside changes between consecutive
+  samples k > k_1 (inside_(k−1) and not inside_k); 0 without an entry. Entering, overshooting
+  out and coming back to stay is 1 exit (3 crossings from outside); a run that starts inside and
+  never leaves has 0.
+- **peak distance after the first entry**: max d_k over k ≥ k_1 [m] (None if never inside):
+  how far the platform overshoots out again. ≤ r exactly when there is no exit.
 - **weak positioning** (the paper's section IV), true if any of:
   (a) ``"no permanent entry"``: t_in is None;
   (b) ``"oscillation about the boundary"``: more than 2 crossings;
@@ -93,7 +102,9 @@ __all__ = [
     "command_column",
     "compute_metrics",
     "count_crossings",
+    "count_exits",
     "entry_index",
+    "first_entry_index",
     "require_columns",
     "thrust_column",
     "wrap_angle",
@@ -170,6 +181,17 @@ def count_crossings(inside: NDArray[np.bool_]) -> int:
     return int(np.count_nonzero(inside[1:] != inside[:-1]))
 
 
+def first_entry_index(inside: NDArray[np.bool_]) -> int | None:
+    """Index of the first inside sample; None if no sample is inside."""
+    found = np.flatnonzero(inside)
+    return int(found[0]) if found.size else None
+
+
+def count_exits(inside: NDArray[np.bool_]) -> int:
+    """Inside → outside changes between consecutive samples."""
+    return int(np.count_nonzero(inside[:-1] & ~inside[1:]))
+
+
 def entry_index(inside: NDArray[np.bool_]) -> int | None:
     """Index of the first sample of the final run of inside samples; None if the last is out."""
     if inside.size == 0 or not inside[-1]:
@@ -211,6 +233,13 @@ class Metrics:
         it ends outside.
     crossings
         Changes of the inside/outside state between consecutive samples.
+    first_entry_time
+        The time of the first sample inside the circle (None if never inside).
+    exits_after_first_entry
+        Inside → outside changes after the first entry (0 if never inside).
+    peak_distance_after_first_entry_m
+        Max distance to the target centre from the first entry on (None if never inside): the
+        overshoot's peak when the platform leaves again.
     weak_positioning, weak_reasons
         The paper's weak positioning, and which of its three conditions hold.
     max_heading_error_deg_after_entry, heading_ok
@@ -237,6 +266,9 @@ class Metrics:
     energy_propulsion_J: float | None  # J: ∫ Σ J_i^1.5 / √(2ρA_n) dt
     entry_time: float | None  # s
     crossings: int  # count
+    first_entry_time: float | None  # s
+    exits_after_first_entry: int  # count
+    peak_distance_after_first_entry_m: float | None  # m
     weak_positioning: bool
     weak_reasons: tuple[str, ...]
     max_heading_error_deg_after_entry: float | None  # deg
@@ -365,6 +397,7 @@ def compute_metrics(
     crossings = count_crossings(inside)
     k_in = entry_index(inside)
     d_init = float(distance[0])
+    k_first = first_entry_index(inside)
 
     reasons: list[str] = []
     if k_in is None:
@@ -397,6 +430,11 @@ def compute_metrics(
         energy_propulsion_J=_final_energy(df, ENERGY_COLUMNS["propulsion"]),
         entry_time=entry_time,
         crossings=crossings,
+        first_entry_time=None if k_first is None else float(t[k_first]),
+        exits_after_first_entry=0 if k_first is None else count_exits(inside[k_first:]),
+        peak_distance_after_first_entry_m=(
+            None if k_first is None else float(np.max(distance[k_first:]))
+        ),
         weak_positioning=bool(reasons),
         weak_reasons=tuple(reasons),
         max_heading_error_deg_after_entry=heading_max,

@@ -1,10 +1,12 @@
 """Figures of a recorded run, as PNG files (the paper's Fig. 4–8).
 
 One function per figure, each ``(df, path, **options) -> Path``; :func:`plot_all` writes the
-four into a folder. ``df`` is a recorded run (``time`` plus ``<instance>.<variable>`` columns,
-see :mod:`orchestrator.metrics`). Each function names the columns it needs in a
-:class:`~orchestrator.metrics.MissingColumnsError` (a ValueError) and draws its optional ones
-only when recorded.
+four into a folder. The paper's side-by-side layouts of several runs (Fig. 4–8 as the paper
+prints them, ``compare``) are :mod:`orchestrator.figures`, built from this module's axes-level
+pieces (``_draw_track``, ``_draw_thrust``). ``df`` is a recorded run (``time`` plus
+``<instance>.<variable>`` columns, see :mod:`orchestrator.metrics`). Each function names the
+columns it needs in a :class:`~orchestrator.metrics.MissingColumnsError` (a ValueError) and
+draws its optional ones only when recorded.
 
 Headless and free of global state: figures are :class:`matplotlib.figure.Figure` objects
 rendered by the Agg canvas, never registered with ``pyplot`` (nothing to close, nothing
@@ -30,6 +32,7 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
+from matplotlib.legend import Legend
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 from numpy.typing import NDArray
@@ -61,6 +64,7 @@ logger = logging.getLogger(__name__)
 DPI = 120
 _JET_COLOURS = {"A": "tab:blue", "B": "tab:orange", "C": "tab:green"}
 _ENV_FORCES = (("Fx", "tab:blue", "Fx (along x_b)"), ("Fy", "tab:orange", "Fy (along y_b)"))
+TRACK_COLUMNS = ("plant.pose.x", "plant.pose.y")
 
 
 def _series(df: pd.DataFrame, name: str) -> NDArray[np.float64]:
@@ -160,11 +164,34 @@ def plot_track(
     recorded and ``show_measured``, and time labels along the track when ``time`` is there.
     x of {I} is horizontal, y vertical, equal scales.
     """
-    require_columns(df, ("plant.pose.x", "plant.pose.y"), "plot_track")
-    x, y = _series(df, "plant.pose.x"), _series(df, "plant.pose.y")
-    x_R, y_R = float(target[0]), float(target[1])
+    require_columns(df, TRACK_COLUMNS, "plot_track")
     fig = _figure(7.0, 7.0)
     ax = fig.add_subplot()
+    _draw_track(ax, df, target, radius, show_measured)
+    ax.set_aspect("equal", adjustable="datalim")
+    _readable_dots(ax.legend(loc="best", fontsize="small", framealpha=0.9))
+    _title(fig, "Track of the platform (true position, {I} frame)", title, run_label)
+    return _save(fig, path, dpi)
+
+
+def _readable_dots(legend: Legend) -> None:
+    """The measured dots' legend entry drawn larger and opaque, so it can be read."""
+    for handle in legend.legend_handles:
+        if isinstance(handle, PathCollection):
+            handle.set_sizes([20.0])
+            handle.set_alpha(0.8)
+
+
+def _draw_track(
+    ax: Axes,
+    df: pd.DataFrame,
+    target: tuple[float, float, float],
+    radius: float,
+    show_measured: bool,
+) -> None:
+    """Draw a run's track on ``ax`` (:func:`plot_track`'s content, without aspect or legend)."""
+    x, y = _series(df, "plant.pose.x"), _series(df, "plant.pose.y")
+    x_R, y_R = float(target[0]), float(target[1])
     if show_measured and {"plant.pose_meas.x", "plant.pose_meas.y"} <= set(df.columns):
         ax.scatter(
             _series(df, "plant.pose_meas.x"),
@@ -207,17 +234,9 @@ def plot_track(
     end = f"end (t = {_series(df, TIME_COLUMN)[-1]:g} s)" if TIME_COLUMN in df.columns else "end"
     ax.plot(x[-1], y[-1], "s", ms=8, color="tab:red", mec="k", label=end, zorder=5)
     ax.plot(x_R, y_R, "P", ms=11, color="tab:green", mec="k", label="target centre", zorder=5)
-    ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.4)
-    legend = ax.legend(loc="best", fontsize="small", framealpha=0.9)
-    for handle in legend.legend_handles:
-        if isinstance(handle, PathCollection):  # the measured dots: readable in the legend
-            handle.set_sizes([20.0])
-            handle.set_alpha(0.8)
-    _title(fig, "Track of the platform (true position, {I} frame)", title, run_label)
-    return _save(fig, path, dpi)
 
 
 def plot_thrusts(
@@ -233,8 +252,8 @@ def plot_thrusts(
     """Each jet's thrust [kN] over time, with the TUL limit and J_max (Fig. 5/6).
 
     Needs ``time`` and at least one ``plant.jet_thrust.<i>``; draws ``allocator.tul.limit``
-    (dashed), ``allocator.jet_thrust_cmd.<i>`` (thin, light) and the spans where
-    ``plant.jet_ok.<i>`` is false (shaded) when recorded. One axes per recorded jet.
+    (thin black, where below J_max), ``allocator.jet_thrust_cmd.<i>`` (thin, light) and the
+    spans where ``plant.jet_ok.<i>`` is false (shaded) when recorded. One axes per recorded jet.
     """
     thrusts = [thrust_column(j) for j in JETS]
     require_columns(df, (TIME_COLUMN,), "plot_thrusts")
@@ -242,30 +261,12 @@ def plot_thrusts(
     if not jets:
         raise MissingColumnsError(thrusts, "plot_thrusts (at least one of them)")
     t = _series(df, TIME_COLUMN)
-    limit = _series(df, TUL_LIMIT_COLUMN) / 1e3 if TUL_LIMIT_COLUMN in df.columns else None
     fig = _figure(9.0, 2.3 * len(jets) + 1.4)
     axes = fig.subplots(len(jets), 1, sharex=True, squeeze=False)[:, 0]
     legend: dict[str, Artist] = {}
     for ax, jet in zip(axes, jets, strict=True):
-        colour = _JET_COLOURS[jet]
-        cmd = f"allocator.jet_thrust_cmd.{jet}"
-        if show_command and cmd in df.columns:
-            ax.plot(t, _series(df, cmd) / 1e3, color=colour, lw=0.7, alpha=0.35)
-            legend["command (thin, light)"] = Line2D([], [], color="0.5", lw=0.8, alpha=0.5)
-        ax.plot(t, _series(df, thrust_column(jet)) / 1e3, color=colour, lw=1.6)
-        legend["actual thrust"] = Line2D([], [], color="0.2", lw=1.6)
-        if limit is not None:
-            (line,) = ax.plot(t, limit, "--", color="k", lw=1.1)
-            legend["TUL limit p·J_max"] = line
-        legend[f"J_max = {thrust_max / 1e3:g} kN"] = ax.axhline(
-            thrust_max / 1e3, ls=":", color="tab:red", lw=1.5
-        )
-        ok = f"plant.jet_ok.{jet}"
-        if ok in df.columns and _shade(ax, t, _series(df, ok)):
-            legend["jet failed"] = Patch(color="tab:red", alpha=0.15, lw=0)
-        ax.set_ylim(-0.05 * thrust_max / 1e3, 1.12 * thrust_max / 1e3)
+        _draw_thrust(ax, df, jet, thrust_max, show_command, legend)
         ax.set_ylabel(f"J_{jet} [kN]")
-        ax.grid(True, alpha=0.4)
     axes[0].legend(
         list(legend.values()),
         list(legend),
@@ -279,6 +280,42 @@ def plot_thrusts(
     axes[-1].set_xlim(t[0], t[-1])
     _title(fig, "Jet thrusts", title, run_label)
     return _save(fig, path, dpi)
+
+
+def _draw_thrust(
+    ax: Axes,
+    df: pd.DataFrame,
+    jet: str,
+    thrust_max: float,
+    show_command: bool,
+    legend: dict[str, Artist],
+) -> None:
+    """Draw jet ``jet``'s thrust [kN] on ``ax`` (:func:`plot_thrusts`' axes, without labels).
+
+    The TUL limit is drawn only where it is below J_max (with TUL off it *is* J_max, and its
+    dashes would hide the J_max line); ``legend`` collects the entries drawn, by label.
+    """
+    t = _series(df, TIME_COLUMN)
+    colour = _JET_COLOURS[jet]
+    cmd = f"allocator.jet_thrust_cmd.{jet}"
+    if show_command and cmd in df.columns:
+        ax.plot(t, _series(df, cmd) / 1e3, color=colour, lw=0.7, alpha=0.35)
+        legend["command (thin, light)"] = Line2D([], [], color="0.5", lw=0.8, alpha=0.5)
+    ax.plot(t, _series(df, thrust_column(jet)) / 1e3, color=colour, lw=1.6)
+    legend["actual thrust (jet's colour)"] = Line2D([], [], color="0.2", lw=1.6)
+    if TUL_LIMIT_COLUMN in df.columns:
+        limit = _series(df, TUL_LIMIT_COLUMN)
+        if np.any(limit < thrust_max * (1.0 - 1e-9)):
+            (line,) = ax.plot(t, limit / 1e3, color="k", lw=0.8, alpha=0.7)
+            legend["TUL limit p·J_max (p from the measured distance)"] = line
+    legend[f"J_max = {thrust_max / 1e3:g} kN"] = ax.axhline(
+        thrust_max / 1e3, ls=":", color="tab:red", lw=1.5
+    )
+    ok = f"plant.jet_ok.{jet}"
+    if ok in df.columns and _shade(ax, t, _series(df, ok)):
+        legend["jet failed"] = Patch(color="tab:red", alpha=0.15, lw=0)
+    ax.set_ylim(-0.05 * thrust_max / 1e3, 1.12 * thrust_max / 1e3)
+    ax.grid(True, alpha=0.4)
 
 
 def plot_heading(

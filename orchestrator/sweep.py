@@ -17,6 +17,11 @@ case's variant, grid values, seed, status, error, metrics) are appended to ``cas
 they finish, so an interrupted sweep keeps every finished case and a rerun skips them. A case
 that fails is a row with its error, never the end of the sweep. Without a scheduler address a
 ``LocalCluster`` of one single-threaded worker process per core is started and shut down.
+
+Overrides given when the sweep is loaded (the CLI's ``sweep --set``) apply to every case, over
+its variant's ``set``; they are part of each case's overrides, hence of its id, so a rerun with
+other values runs its own cases (and :func:`run_sweep` returns only the rows of the sweep's
+cases, never those another ``--set`` left in the same ``cases.csv``).
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +48,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from .master import UNPACK_DIR_ENV
-from .scenario import ScenarioError
+from .scenario import ScenarioError, load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -51,16 +56,21 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = [
+    "DIRECTION_KEY",
     "Case",
+    "DirectionTable",
     "Sweep",
     "SweepInterrupted",
     "builtin_sweeps",
+    "direction_table",
+    "format_direction_table",
     "load_sweep",
     "run_case",
     "run_sweep",
 ]
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "sweeps"
+logger = logging.getLogger(__name__)
 _TOP = {"title", "seeds", "variants", "grid", "duration"}
 _VARIANT = {"name", "scenario", "set"}
 
@@ -89,6 +99,8 @@ class Sweep:
     title: str
     cases: tuple[Case, ...]
     grid_keys: tuple[str, ...]
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """The values applied to every case (``sweep --set``), over each variant's ``set``."""
 
 
 def builtin_sweeps() -> dict[str, Path]:
@@ -113,8 +125,36 @@ def _values(key: str, spec: Any, problems: list[tuple[str, str]]) -> list[Any]:
     return []
 
 
-def load_sweep(source: str | Path) -> Sweep:
-    """A built-in sweep by name, or a TOML file; every problem listed in one ScenarioError."""
+def _check_overrides(
+    overrides: dict[str, Any], grid: dict[str, Any], scenarios: list[str]
+) -> list[tuple[str, str]]:
+    """The problems of ``overrides`` for a sweep: a grid key or the seed, which the sweep sets
+    itself, and whatever each variant's scenario refuses (an unknown variable, a wrong type)."""
+    problems = [
+        (key, "is a grid key of the sweep: every case sets it") for key in overrides if key in grid
+    ]
+    if "plant.seed" in overrides:
+        problems.append(("plant.seed", "the sweep's seeds set it"))
+    found: dict[tuple[str, str], list[str]] = {}
+    for scenario in dict.fromkeys(scenarios):
+        try:
+            load_scenario(scenario, overrides=overrides)
+        except ScenarioError as err:
+            for problem in err.problems:
+                found.setdefault(problem, []).append(scenario)
+    for (key, message), where in found.items():
+        scope = "" if len(where) == len(set(scenarios)) else f" (in {', '.join(where)})"
+        problems.append((f"{key.removeprefix('parameters.')}{scope}", message))
+    return problems
+
+
+def load_sweep(source: str | Path, overrides: dict[str, Any] | None = None) -> Sweep:
+    """A built-in sweep by name, or a TOML file; every problem listed in one ScenarioError.
+
+    ``overrides`` (``instance.variable`` → value, the CLI's ``--set``) apply to every case, over
+    its variant's ``set``; they are checked against every variant's scenario (which needs the
+    FMUs built) and may not set a grid key or the seed.
+    """
     path = builtin_sweeps().get(str(source)) or Path(source)
     if not path.is_file():
         raise ScenarioError(
@@ -137,6 +177,11 @@ def load_sweep(source: str | Path) -> Sweep:
     grid = {k: _values(k, spec, problems) for k, spec in data.get("grid", {}).items()}
     if problems:
         raise ScenarioError(str(path), problems)
+    fixed = dict(overrides or {})
+    if fixed:
+        problems = _check_overrides(fixed, grid, [v["scenario"] for v in variants])
+        if problems:
+            raise ScenarioError("--set", problems)
     combos: list[dict[str, Any]] = [{}]
     for key, values in grid.items():
         combos = [{**c, key: v} for c in combos for v in values]
@@ -145,11 +190,12 @@ def load_sweep(source: str | Path) -> Sweep:
     for v in variants:
         for combo in combos:
             for seed in seeds:
-                overrides = {**extra, **v.get("set", {}), **combo, "seed": seed}
-                key = json.dumps([v["name"], v["scenario"], overrides], sort_keys=True)
+                case_set = {**extra, **v.get("set", {}), **fixed, **combo, "seed": seed}
+                key = json.dumps([v["name"], v["scenario"], case_set], sort_keys=True)
                 case_id = hashlib.sha256(key.encode()).hexdigest()[:16]
-                cases.append(Case(case_id, v["name"], v["scenario"], overrides, combo, seed))
-    return Sweep(path.stem, str(data.get("title", path.stem)), tuple(cases), tuple(grid))
+                cases.append(Case(case_id, v["name"], v["scenario"], case_set, combo, seed))
+    title = str(data.get("title", path.stem))
+    return Sweep(path.stem, title, tuple(cases), tuple(grid), fixed)
 
 
 def _literal(value: Any) -> str:
@@ -252,6 +298,22 @@ def _drop_failed(path: Path) -> None:
         tmp.replace(path)
 
 
+def _header(path: Path, columns: list[str]) -> list[str]:
+    """The columns to append rows to ``path`` with: ``columns`` for a new table; for a table
+    written with other columns (before a metric was added, or by another grid), ``columns``
+    then its other columns, the table rewritten so (blanks where its rows lack a column)."""
+    if not path.is_file():
+        return columns
+    old = list(pd.read_csv(path, nrows=0).columns)
+    merged = columns + [c for c in old if c not in columns]
+    if merged != old:
+        rows = pd.read_csv(path, dtype=str, keep_default_na=False)
+        tmp = path.with_suffix(".tmp")
+        rows.reindex(columns=merged, fill_value="").to_csv(tmp, index=False)
+        tmp.replace(path)
+    return merged
+
+
 def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
     """Append one row in one write call: an interrupt never leaves half a line."""
     new = not path.is_file()
@@ -267,6 +329,9 @@ def _columns(sweep: Sweep) -> list[str]:
         "energy_propulsion_J",
         "entry_time",
         "crossings",
+        "first_entry_time",
+        "exits_after_first_entry",
+        "peak_distance_after_first_entry_m",
         "weak_positioning",
         "weak_reasons",
         "max_heading_error_deg_after_entry",
@@ -314,7 +379,7 @@ def run_sweep(
     if retry_failed and table.is_file():
         _drop_failed(table)
     todo = [c for c in sweep.cases if c.case_id not in _done(table)]
-    columns = _columns(sweep)
+    columns = _header(table, _columns(sweep))
     bar = tqdm(total=len(todo), unit="case", desc=sweep.name, disable=not progress or None)
     failed = 0
 
@@ -344,7 +409,15 @@ def run_sweep(
     rows = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=columns)
     if importlib.util.find_spec("pyarrow") is not None and len(rows):
         rows.to_parquet(out / "cases.parquet", index=False)  # and Parquet when pyarrow is there
-    return rows
+    ours = rows["case_id"].astype(str).isin({c.case_id for c in sweep.cases})
+    if not ours.all():
+        logger.warning(
+            "%s: %d row(s) are of other cases (other --set values, or an edited sweep): "
+            "left out of the results",
+            table,
+            int((~ours).sum()),
+        )
+    return rows[ours].reset_index(drop=True)
 
 
 def _run_on_dask(
@@ -408,3 +481,164 @@ def table_two(rows: pd.DataFrame, key: str = "controller.mass_error") -> pd.Data
             }
         )
     return pd.DataFrame(out)
+
+
+DIRECTION_KEY = "plant.sea_rotation"
+
+
+def _true(values: pd.Series) -> pd.Series:
+    """A flag column as read back from cases.csv (True, "True", 1, …) as booleans."""
+    return values.astype(str).str.lower().isin(("true", "1", "1.0"))
+
+
+def _degrees(rotation: float) -> float:
+    return round(math.degrees(rotation) % 360.0, 6)
+
+
+@dataclass(frozen=True)
+class DirectionTable:
+    """The analysis of a sweep over the sea's direction (:func:`direction_table`)."""
+
+    key: str
+    directions_deg: tuple[float, ...]
+    """Every direction of the rows [deg], ascending."""
+    clean: pd.DataFrame
+    """Per variant: ``clean_directions`` of ``directions``, ``clean_deg`` (which), ``successes``
+    of ``cases``."""
+    by_direction: pd.DataFrame
+    """Per variant and direction (module docstring of :func:`direction_table`)."""
+    cases: int
+    failed: int
+
+
+def direction_table(rows: pd.DataFrame, key: str = DIRECTION_KEY) -> DirectionTable:
+    """Per variant, how many of the sea's directions it does cleanly, and how it does at each.
+
+    A direction is *clean* for a variant when every one of its cases there completed and none
+    has weak positioning (the spec's "no weak positioning on any seed"; the heading is in
+    ``successes``). Per variant and direction (``by_direction``): ``cases``, ``completed``,
+    ``successes`` (no weak positioning and the heading within ±10°), ``weak``, ``clean``; over
+    the completed cases the median entry time t_in (of those with one), the median energy
+    (thrust squared), the median first entry time, and the worst seed's exits after the first
+    entry and peak distance after it. Failed cases count in ``cases`` only.
+    """
+    if key not in rows.columns:
+        raise ValueError(f"the rows have no {key} column: not a sweep over the sea's direction")
+    rows = rows.copy()
+    rows["direction_deg"] = pd.to_numeric(rows[key], errors="coerce").map(_degrees)
+    completed = rows["status"].astype(str) == "ok"
+    rows["completed"] = completed
+    rows["successes"] = completed & _true(rows.get("success", pd.Series(False, rows.index)))
+    rows["weak"] = completed & _true(rows.get("weak_positioning", pd.Series(False, rows.index)))
+    numbers = {
+        "entry_time": "entry_time_median_s",
+        "energy_thrust_squared_kN2s": "energy_median_kN2s",
+        "first_entry_time": "first_entry_median_s",
+        "exits_after_first_entry": "exits_max",
+        "peak_distance_after_first_entry_m": "peak_after_first_entry_max_m",
+    }
+    for column in numbers:
+        values = rows[column] if column in rows.columns else pd.Series(math.nan, rows.index)
+        rows[column] = pd.to_numeric(values, errors="coerce").where(completed)
+    directions = tuple(sorted(rows["direction_deg"].dropna().unique()))
+    detail = []
+    for (variant, direction), group in rows.groupby(["variant", "direction_deg"], sort=False):
+        detail.append(
+            {
+                "variant": variant,
+                "direction_deg": direction,
+                "cases": len(group),
+                "completed": int(group["completed"].sum()),
+                "successes": int(group["successes"].sum()),
+                "weak": int(group["weak"].sum()),
+                "clean": bool(group["completed"].all() and not group["weak"].any()),
+                "entry_time_median_s": group["entry_time"].median(),
+                "energy_median_kN2s": group["energy_thrust_squared_kN2s"].median(),
+                "first_entry_median_s": group["first_entry_time"].median(),
+                "exits_max": group["exits_after_first_entry"].max(),
+                "peak_after_first_entry_max_m": group["peak_distance_after_first_entry_m"].max(),
+            }
+        )
+    counts = ["cases", "completed", "successes", "weak", "clean"]
+    by_direction = pd.DataFrame(
+        detail, columns=["variant", "direction_deg", *counts, *numbers.values()]
+    )
+    if len(by_direction):
+        order = {v: i for i, v in enumerate(dict.fromkeys(rows["variant"]))}
+        by_direction = by_direction.sort_values(
+            ["variant", "direction_deg"], key=lambda c: c.map(order) if c.name == "variant" else c
+        ).reset_index(drop=True)
+    summary = []
+    for variant, group in by_direction.groupby("variant", sort=False):
+        clean = group.loc[group["clean"], "direction_deg"]
+        summary.append(
+            {
+                "variant": variant,
+                "clean_directions": len(clean),
+                "directions": len(directions),
+                "clean_deg": ", ".join(f"{d:g}" for d in clean) or "none",
+                "successes": int(group["successes"].sum()),
+                "cases": int(group["cases"].sum()),
+            }
+        )
+    clean_table = pd.DataFrame(
+        summary,
+        columns=["variant", "clean_directions", "directions", "clean_deg", "successes", "cases"],
+    )
+    return DirectionTable(
+        key=key,
+        directions_deg=directions,
+        clean=clean_table,
+        by_direction=by_direction,
+        cases=len(rows),
+        failed=int((~completed).sum()),
+    )
+
+
+def format_direction_table(table: DirectionTable) -> str:
+    """:func:`direction_table` as text: the clean directions per variant, then the detail."""
+    if table.cases == table.failed:
+        return (
+            f"direction table: none of the {table.cases} case(s) completed "
+            f"({table.failed} failed): nothing to tabulate"
+        )
+    directions = ", ".join(f"{d:g}°" for d in table.directions_deg)
+    summary, detail = table.clean, table.by_direction
+    lines = [
+        f"Sea directions ({table.key} = {directions}): a direction is clean when every seed "
+        "completed without weak positioning"
+        + (f"; {table.failed} case(s) failed" if table.failed else ""),
+        "",
+        pd.DataFrame(
+            {
+                "variant": summary["variant"],
+                "clean": _ratio(summary["clean_directions"], summary["directions"]),
+                "clean directions [deg]": summary["clean_deg"],
+                "success": _ratio(summary["successes"], summary["cases"]),
+            }
+        ).to_string(index=False),
+        "",
+    ]
+    shown = pd.DataFrame(
+        {
+            "variant": detail["variant"],
+            "sea [deg]": detail["direction_deg"].map("{:g}".format),
+            "success": _ratio(detail["successes"], detail["cases"]),
+            "weak": detail["weak"],
+            "t_in med [s]": detail["entry_time_median_s"].map(_fmt(".1f")),
+            "energy med [kN²·s]": detail["energy_median_kN2s"].map(_fmt(".4g")),
+            "1st entry med [s]": detail["first_entry_median_s"].map(_fmt(".1f")),
+            "exits max": detail["exits_max"].map(_fmt(".0f")),
+            "peak max [m]": detail["peak_after_first_entry_max_m"].map(_fmt(".1f")),
+        }
+    )
+    lines.append(shown.to_string(index=False))
+    return "\n".join(lines)
+
+
+def _ratio(part: pd.Series, whole: pd.Series) -> pd.Series:
+    return part.astype(str) + "/" + whole.astype(str)
+
+
+def _fmt(spec: str) -> Callable[[float], str]:
+    return lambda value: "—" if pd.isna(value) else format(value, spec)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -12,6 +14,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from orchestrator.cli import _print_metrics
 from orchestrator.metrics import (
     REASON_LEFT,
     REASON_NO_ENTRY,
@@ -20,8 +23,11 @@ from orchestrator.metrics import (
     MissingColumnsError,
     compute_metrics,
     count_crossings,
+    count_exits,
     entry_index,
+    first_entry_index,
 )
+from orchestrator.report import write_report
 
 DT = 0.05
 
@@ -354,3 +360,118 @@ def test_window_sees_only_its_samples_and_wraps_the_heading() -> None:
 def test_a_window_without_samples_is_an_error() -> None:
     with pytest.raises(ValueError, match=r"window 'late' .* holds no recorded sample"):
         compute_metrics(_run(_time(10.0), 0.0), windows=[("late", 20.0, 30.0)])
+
+
+def test_first_entry_overshoot_out_and_back() -> None:
+    """In at 30 s, out to 8 m at 50 s, back in at ≈ 57.5 s to stay (case B's overshoot).
+
+    Beside t_in (the second entry), the first entry, the one exit after it and the overshoot's
+    peak.
+    """
+    t = _time(120.0)
+    x = np.interp(t, [0.0, 30.0, 50.0, 70.0, 120.0], [-20.0, 0.0, 8.0, 0.0, 0.0])
+    m = compute_metrics(_run(t, x))
+    t_first = 30.0 - 30.0 * 5.0 / 20.0  # x = −5 on the 0 → 30 s leg: 22.5 s
+    assert m.first_entry_time is not None
+    assert t_first <= m.first_entry_time < t_first + DT
+    assert m.exits_after_first_entry == 1
+    assert m.peak_distance_after_first_entry_m == pytest.approx(8.0)
+    assert m.crossings == 3
+    assert m.entry_time is not None
+    t_back = 50.0 + 20.0 * 3.0 / 8.0  # x = 5 on the 50 → 70 s leg
+    assert t_back <= m.entry_time < t_back + DT
+    assert m.first_entry_time < m.entry_time
+
+
+def test_enter_once_and_stay() -> None:
+    """No exit: the first entry is t_in, and the peak after it is within the radius."""
+    t = _time(60.0)
+    x = np.interp(t, [0.0, 30.0, 60.0], [-20.0, -1.0, 0.0])
+    m = compute_metrics(_run(t, x))
+    assert m.first_entry_time == m.entry_time
+    assert m.exits_after_first_entry == 0
+    assert m.peak_distance_after_first_entry_m is not None
+    assert m.peak_distance_after_first_entry_m <= 5.0
+
+
+def test_never_inside_has_no_first_entry() -> None:
+    t = _time(50.0)
+    m = compute_metrics(_run(t, np.interp(t, [0.0, 50.0], [-20.0, -6.0])))
+    assert m.first_entry_time is None
+    assert m.exits_after_first_entry == 0
+    assert m.peak_distance_after_first_entry_m is None
+    assert m.entry_time is None
+    record = json.loads(json.dumps(m.as_dict()))
+    assert record["first_entry_time"] is None
+    assert record["exits_after_first_entry"] == 0
+    assert record["peak_distance_after_first_entry_m"] is None
+
+
+def test_start_inside_leave_and_come_back() -> None:
+    """Inside at t0 (4 m), out to 7 m and back twice: first entry t0, two exits, peak 7 m."""
+    t = _time(100.0)
+    x = np.interp(t, [0.0, 20.0, 40.0, 60.0, 80.0, 100.0], [4.0, 7.0, 0.0, 7.0, 0.0, 0.0])
+    m = compute_metrics(_run(t, x))
+    assert m.first_entry_time == 0.0
+    assert m.exits_after_first_entry == 2
+    assert m.crossings == 4
+    assert m.peak_distance_after_first_entry_m == pytest.approx(7.0)
+    assert m.entry_time is not None
+    assert m.entry_time > 60.0
+
+
+def test_start_inside_and_stay() -> None:
+    t = _time(10.0, 1.0)
+    m = compute_metrics(_run(t, np.linspace(3.0, 1.0, t.size)))
+    assert m.first_entry_time == 0.0
+    assert m.exits_after_first_entry == 0
+    assert m.peak_distance_after_first_entry_m == pytest.approx(3.0)
+
+
+def test_a_run_that_ends_outside_after_an_entry() -> None:
+    """In, then out for good: a first entry and one exit, but no t_in."""
+    t = _time(100.0)
+    x = -20.0 + 20.0 * np.sin(math.pi * t / 100.0)
+    m = compute_metrics(_run(t, x))
+    assert m.entry_time is None
+    assert m.first_entry_time is not None
+    assert m.exits_after_first_entry == 1
+    assert m.peak_distance_after_first_entry_m == pytest.approx(20.0)
+
+
+@given(st.lists(st.booleans(), min_size=1, max_size=60))
+def test_exits_after_the_first_entry_match_the_crossings(inside: list[bool]) -> None:
+    """From outside, every entry but the first follows an exit: exits = crossings // 2."""
+    flags = np.array(inside)
+    k = first_entry_index(flags)
+    if not flags.any():
+        assert k is None
+        return
+    assert k is not None
+    assert flags[k]
+    assert not flags[:k].any()
+    exits = count_exits(flags[k:])
+    assert exits == count_exits(flags)
+    if not flags[0]:
+        assert exits == count_crossings(flags) // 2
+
+
+def test_first_entry_metrics_in_the_report_and_the_run_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """report.md's metric rows and `vereniki-cosim run`'s summary line carry the three."""
+    t = _time(120.0)
+    x = np.interp(t, [0.0, 30.0, 50.0, 70.0, 120.0], [-20.0, 0.0, 8.0, 0.0, 0.0])
+    m = compute_metrics(_run(t, x))
+    text = write_report(tmp_path, title="overshoot", summary={}, metrics=m, plots=[]).read_text()
+    assert f"| first entry time (first sample inside) | {m.first_entry_time:.2f} | s |" in text
+    assert "| exits of the circle after the first entry | 1 |  |" in text
+    assert "| peak distance after the first entry | 8.000 | m |" in text
+    _print_metrics(SimpleNamespace(metrics=m, run_dir=tmp_path, wall_time=1.0))
+    line = capsys.readouterr().out
+    assert f"first entry {m.first_entry_time:.1f} s, 1 exit after it, peak 8.0 m after it" in line
+    never = compute_metrics(_run(t, -20.0))
+    _print_metrics(SimpleNamespace(metrics=never, run_dir=tmp_path, wall_time=1.0))
+    assert "| first entry never |" in capsys.readouterr().out
+    text = write_report(tmp_path, title="never", summary={}, metrics=never, plots=[]).read_text()
+    assert "| first entry time (first sample inside) | n/a | s |" in text

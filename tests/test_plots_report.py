@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -11,7 +13,21 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.metrics import REASON_NO_ENTRY, MissingColumnsError, compute_metrics
+from orchestrator.figures import (
+    SEA_COLUMNS,
+    plot_disturbances,
+    plot_thrusts_side_by_side,
+    plot_tracks_side_by_side,
+    same_sea,
+    write_paper_figures,
+)
+from orchestrator.metrics import (
+    REASON_NO_ENTRY,
+    REASON_OSCILLATION,
+    Metrics,
+    MissingColumnsError,
+    compute_metrics,
+)
 from orchestrator.plots import (
     plot_all,
     plot_environment,
@@ -19,7 +35,13 @@ from orchestrator.plots import (
     plot_thrusts,
     plot_track,
 )
-from orchestrator.report import TableOneRow, format_table_one, write_report
+from orchestrator.report import (
+    TableOneRow,
+    format_table_one,
+    format_table_one_extended,
+    write_report,
+    write_table_one,
+)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000  # a blank 120-dpi figure is ≈ 5 kB; these carry lines, text and legends
@@ -50,6 +72,12 @@ def run() -> pd.DataFrame:
         "plant.energy.thrust_squared": np.cumsum(sum(v**2 for v in thrust.values())) * 0.1,
         "plant.energy.thrust_impulse": np.cumsum(sum(thrust.values())) * 0.1,
         "plant.energy.propulsion": np.cumsum(sum(v**1.5 for v in thrust.values())) * 0.1 / 28.0,
+        "plant.sea.wind_speed": 7.0 + 0.9 * np.sin(t / 6.0),
+        "plant.sea.wind_direction": np.full(t.size, math.radians(30.0)),
+        "plant.sea.current_speed": 0.3 + 0.01 * np.cos(t / 9.0),
+        "plant.sea.current_direction": np.full(t.size, math.radians(120.0)),
+        "plant.sea.drift_force": 2e3 + 500.0 * np.sin(t / 11.0),
+        "plant.sea.wave_direction": math.radians(60.0) + 0.05 * np.sin(t / 13.0),
     }  # fmt: skip
     for j, v in thrust.items():
         cols[f"plant.jet_thrust.{j}"] = v
@@ -186,3 +214,179 @@ def test_format_table_one_other_cases_and_missing_values() -> None:
                      "n/a / no"]  # fmt: skip
     assert row_c == ["custom", "1.00e+05", "1.10e+05", "+10.00 %", "n/a", "n/a", "n/a",
                      "yes / yes"]  # fmt: skip
+
+
+# ------------------------------------------------------------------ the paper's Fig. 4–8
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    """(width, height) in pixels, from the PNG's IHDR chunk."""
+    data = path.read_bytes()
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+@pytest.fixture(scope="module")
+def without_tul(run: pd.DataFrame) -> pd.DataFrame:
+    """The synthetic run as if without TUL: every jet at J_max, the limit J_max throughout."""
+    df = run.copy()
+    df["allocator.tul.limit"] = 20_000.0
+    for j in "ABC":
+        df[f"plant.jet_thrust.{j}"] = 20_000.0 * (1.0 - np.exp(-df["time"]))
+    df["plant.energy.thrust_squared"] = np.cumsum(3 * df["plant.jet_thrust.A"] ** 2) * 0.1
+    return df
+
+
+@pytest.mark.parametrize(
+    ("name", "draw", "size"),
+    [
+        ("fig4", lambda a, b, path: plot_disturbances(a, path, note="seed 1"), (1200, 800)),
+        ("fig5", plot_thrusts_side_by_side, (1400, 900)),
+        ("fig7", plot_tracks_side_by_side, (1400, 800)),
+    ],
+)
+def test_paper_figures_write_pngs(name, draw, size, without_tul, run, tmp_path):
+    out = draw(without_tul, run, tmp_path / "sub" / f"{name}.png")
+    assert out == tmp_path / "sub" / f"{name}.png"
+    _assert_png(out)
+    width, height = _png_size(out)
+    assert width >= size[0]
+    assert height >= size[1]
+    assert width <= 2400  # plausible: a page-wide figure at 120 dpi, not a poster
+    assert height <= 1600
+    assert plt.get_fignums() == []
+
+
+@pytest.mark.parametrize(
+    ("draw", "drop", "named"),
+    [
+        (lambda a, b, p: plot_disturbances(a, p), "plant.sea.wind_direction",
+         "plot_disturbances needs the column.s. plant.sea.wind_direction"),
+        (lambda a, b, p: plot_disturbances(a, p), "plant.sea.drift_force",
+         "plant.sea.drift_force"),
+        (lambda a, b, p: plot_thrusts_side_by_side(b, a, p), "plant.jet_thrust.C",
+         r"plot_thrusts_side_by_side \(with TUL run\) needs the column.s. plant.jet_thrust.C"),
+        (plot_tracks_side_by_side, "plant.pose.y",
+         r"\(without TUL run\) needs the column.s. plant.pose.y"),
+    ],
+)  # fmt: skip
+def test_paper_figures_name_missing_columns(draw, drop, named, run, tmp_path):
+    with pytest.raises(MissingColumnsError, match=named):
+        draw(run.drop(columns=[drop]), run, tmp_path / "x.png")
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_write_paper_figures_writes_fig4_to_fig8(without_tul, run, tmp_path):
+    runs = {"a": without_tul, "a-tul": run, "b": without_tul, "b-tul": run, "pid": run}
+    cases = (("A", "a", "a-tul"), ("B", "b", "b-tul"))
+    paths = write_paper_figures(runs, tmp_path, cases, seed=1)
+    assert [p.name for p in paths] == [
+        "fig4_disturbances.png",
+        "fig5_thrusts_case_a.png",
+        "fig6_thrusts_case_b.png",
+        "fig7_track_case_a.png",
+        "fig8_track_case_b.png",
+    ]
+    for p in paths:
+        _assert_png(p)
+    assert plt.get_fignums() == []
+
+
+def test_write_paper_figures_skips_a_figure_without_its_columns(
+    without_tul, run, tmp_path, caplog
+):
+    no_sea = without_tul.drop(columns=list(SEA_COLUMNS))
+    runs = {"a": no_sea, "a-tul": run}
+    with caplog.at_level(logging.WARNING, logger="orchestrator.figures"):
+        paths = write_paper_figures(runs, tmp_path, (("A", "a", "a-tul"),))
+    assert [p.name for p in paths] == ["fig5_thrusts_case_a.png", "fig6_track_case_a.png"]
+    assert "fig4_disturbances.png" in caplog.text
+    assert "plant.sea.wind_speed" in caplog.text
+
+
+def test_same_sea(run: pd.DataFrame) -> None:
+    other = run.copy()
+    assert same_sea([run, other])
+    other["plant.sea.drift_force"] += 1e-9
+    assert not same_sea([run, other])
+    assert not same_sea([run, run.iloc[:-1]])
+
+
+# ------------------------------------------------------------------ Table I, extended
+
+
+def _metrics(base: Metrics, energy: float, entry: float | None, *reasons: str) -> Metrics:
+    return dataclasses.replace(
+        base,
+        energy_thrust_squared_kN2s=energy,
+        entry_time=entry,
+        weak_positioning=bool(reasons),
+        weak_reasons=reasons,
+    )
+
+
+@pytest.fixture
+def table_rows(run: pd.DataFrame) -> list[TableOneRow]:
+    base = compute_metrics(run)
+    return [
+        TableOneRow.from_metrics("A", _metrics(base, 1.28e5, 52.2), _metrics(base, 1.04e5, 52.5),
+                                 ("paper-a", "paper-a-tul")),
+        TableOneRow.from_metrics("B", _metrics(base, 1.2712e5, 64.75, REASON_OSCILLATION),
+                                 _metrics(base, 4.5e4, None, REASON_NO_ENTRY, REASON_OSCILLATION),
+                                 ("paper-b", "paper-b-tul")),
+        TableOneRow.from_metrics("model-based PID", _metrics(base, 2.8e4, 39.9), None,
+                                 ("paper-pid",)),
+    ]  # fmt: skip
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def test_table_one_extended_rows(table_rows: list[TableOneRow]) -> None:
+    lines = format_table_one_extended(table_rows).splitlines()
+    assert len(lines) == 5
+    assert _cells(lines[0])[-3:] == ["runs", "t_in [s] (without / with TUL)",
+                                     "weak positioning (without / with TUL)"]  # fmt: skip
+    assert _cells(lines[2]) == ["A", "1.28e+05", "1.04e+05", "−18.75 %", "1.28e+05", "1.04e+05",
+                                "−18.75 %", "paper-a / paper-a-tul", "52.20 / 52.50",
+                                "no / no"]  # fmt: skip
+    assert _cells(lines[3]) == ["B", "1.27e+05", "4.50e+04", "−64.60 %", "1.28e+05", "5.18e+04",
+                                "−59.53 %", "paper-b / paper-b-tul", "64.75 / never",
+                                "yes (oscillation about the boundary) / yes (no permanent entry; "
+                                "oscillation about the boundary)"]  # fmt: skip
+    assert _cells(lines[4]) == ["model-based PID", "2.80e+04", "—", "—", "—", "—", "—",
+                                "paper-pid", "39.90 / —", "no / —"]  # fmt: skip
+    # the paper's layout keeps its eight columns; the PID has no TUL variant there either
+    assert _cells(format_table_one(table_rows).splitlines()[4]) == [
+        "model-based PID", "2.80e+04", "—", "—", "—", "—", "—", "no / —"]  # fmt: skip
+
+
+def test_write_table_one_markdown_and_csv(table_rows: list[TableOneRow], tmp_path: Path) -> None:
+    paths = write_table_one(tmp_path, table_rows, conditions={"seed": 1, "duration [s]": 107.0},
+                            notes=["model-based linear MPC: not run"])  # fmt: skip
+    assert [p.name for p in paths] == ["table1.md", "table1.csv"]
+    md = paths[0].read_text(encoding="utf-8")
+    assert md.startswith("# Table I of the paper, reproduced")
+    assert "- seed: 1\n- duration [s]: 107\n" in md
+    assert format_table_one_extended(table_rows) in md
+    assert "- model-based linear MPC: not run" in md
+    with paths[1].open(newline="", encoding="utf-8") as f:
+        rows = {row["case"]: row for row in csv.DictReader(f)}
+    assert list(rows) == ["A", "B", "model-based PID"]
+    a, b, pid = rows["A"], rows["B"], rows["model-based PID"]
+    assert float(a["reduction_percent"]) == pytest.approx(-18.75)
+    assert float(b["reduction_percent"]) == pytest.approx(100.0 * (4.5e4 - 1.2712e5) / 1.2712e5)
+    assert float(b["paper_reduction_percent"]) == pytest.approx(-59.53125)
+    assert (a["paper_energy_without_tul_kN2s"], a["paper_energy_with_tul_kN2s"]) == (
+        "128000", "104000")  # fmt: skip
+    assert (b["entry_time_without_tul_s"], b["entry_time_with_tul_s"]) == ("64.75", "")
+    assert (b["weak_without_tul"], b["weak_with_tul"]) == ("true", "true")
+    assert b["weak_reasons_with_tul"] == f"{REASON_NO_ENTRY}; {REASON_OSCILLATION}"
+    assert (a["scenario_without_tul"], a["scenario_with_tul"]) == ("paper-a", "paper-a-tul")
+    assert pid["scenario_without_tul"] == "paper-pid"
+    assert float(pid["energy_without_tul_kN2s"]) == 2.8e4
+    assert float(pid["entry_time_without_tul_s"]) == 39.9
+    for key in ("scenario_with_tul", "energy_with_tul_kN2s", "reduction_percent",
+                "paper_energy_without_tul_kN2s", "paper_reduction_percent", "weak_with_tul"):
+        assert pid[key] == "", key  # fmt: skip
+    assert (pid["has_tul_variant"], a["has_tul_variant"]) == ("false", "true")
