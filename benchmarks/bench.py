@@ -23,7 +23,10 @@ process, and the final x, a check that every engine ran the same system (the Gau
 engines agree with the floor, the Jacobi ones with each other). Then how the fmpy master's wall
 time grows with the duration (``--growth``), and where a macro step of the floor goes: the
 microseconds per step in the plant's step, its outputs, the controller, the allocator and the
-loop itself, on paper-b (``--no-parts`` skips it).
+loop itself, on paper-b (``--no-parts`` skips it). Last, the model-based MPC on ``paper-mpc``
+(``--mpc SECONDS``, 0 skips it): the fmpy master's wall time and real-time factor, and the
+wall time of each QP solve (the FMU's ``mpc.solve_time``: the whole solve call, vectors,
+OSQP and fallback) and its iterations, median and 99th percentile over every solve.
 
 ``--cpus 0`` runs every engine on one CPU. It matters for libcosim and ecos: they step the FMUs
 on worker threads, and with Python FMUs those threads pass the interpreter's lock to each other
@@ -92,6 +95,37 @@ def _fmpy(scenario_name: str, duration: float, algorithm: str, record: bool) -> 
             recorder.flush()
         wall = time.perf_counter() - start
     return read_x[-1], wall
+
+
+def _mpc_solves(duration: float) -> dict[str, Any]:
+    """paper-mpc on the fmpy master (Gauss–Seidel): its wall time, and the solve time and
+    iterations of every QP solve (read each step; a solve is a step whose values changed)."""
+    from orchestrator.master import Execution  # noqa: PLC0415
+    from orchestrator.run import start_values  # noqa: PLC0415
+    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+
+    scenario = load_scenario("paper-mpc", overrides={"duration": duration})
+    execution = Execution(
+        scenario.system, scenario.step, "gauss-seidel", scenario.order, start_values(scenario),
+        scenario.steps,
+    )  # fmt: skip
+    read = execution.watch("controller", ["mpc.solve_time", "mpc.iterations"])
+    solves: list[tuple[float, int]] = []
+
+    def record(ex: Execution, k: int, t: float) -> None:
+        solve_time, iterations = read()
+        if k > 0 and (not solves or solve_time != solves[-1][0]):
+            solves.append((float(solve_time), int(iterations)))
+
+    execution.add_observer(record)
+    start = time.perf_counter()
+    execution.run(duration)
+    wall = time.perf_counter() - start
+    return {
+        "wall": wall,
+        "solve_times": [s for s, _ in solves],
+        "iterations": [i for _, i in solves],
+    }
 
 
 def _libcosim(export: Path, duration: float) -> tuple[float, float]:
@@ -203,6 +237,9 @@ def _engine(args: argparse.Namespace) -> int:
 def _run_engine(args: argparse.Namespace) -> None:
     if args.engine == "parts":
         print(json.dumps(_parts(args.scenario, args.duration)))
+        return
+    if args.engine == "mpc":
+        print(json.dumps(_mpc_solves(args.duration)))
         return
     if args.engine.startswith("fmpy"):
         algorithm = "jacobi" if "Jacobi" in args.engine else "gauss-seidel"
@@ -374,6 +411,33 @@ def _parts_table(scenario: str, duration: float, step: float) -> str:
     return f"{title}\n\n{_table(rows, header)}\n"
 
 
+def _percentile(values: list[float], q: float) -> float:
+    """The ``q`` quantile of ``values`` (linear interpolation, as numpy's default)."""
+    ordered = sorted(values)
+    position = q * (len(ordered) - 1)
+    low = int(position)
+    high = min(low + 1, len(ordered) - 1)
+    return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
+
+
+def _mpc_table(duration: float, repeat: int) -> str:
+    """The MPC's wall time per solve and the real-time factor of paper-mpc."""
+    runs = [_time("mpc", "paper-mpc", duration, Path(), 0.05) for _ in range(repeat)]
+    if any("error" in r for r in runs):
+        return "paper-mpc: not run: " + next(r["error"] for r in runs if "error" in r) + "\n"
+    wall = statistics.median(r["wall"] for r in runs)
+    times = [1e3 * t for r in runs for t in r["solve_times"]]
+    iterations = [float(i) for r in runs for i in r["iterations"]]
+    return (
+        f"the model-based MPC: paper-mpc, {duration:g} s on the fmpy master, median of {repeat}:"
+        f" wall {wall:.3f} s, real-time factor {duration / wall:,.1f}\n"
+        f"  {len(times) // repeat} QP solves a run (every 0.25 s): solve time median"
+        f" {statistics.median(times):.2f} ms, 99th percentile {_percentile(times, 0.99):.2f} ms,"
+        f" max {max(times):.2f} ms; iterations median {statistics.median(iterations):.0f},"
+        f" 99th percentile {_percentile(iterations, 0.99):.0f}\n"
+    )
+
+
 def _cpu_set(text: str) -> set[int]:
     """``--cpus 0,1`` → {0, 1}, each CPU one this process may run on."""
     try:
@@ -429,6 +493,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="LIST",
         help="run every engine on these CPUs only, e.g. 0 or 0,1 (Linux; children inherit it)",
     )
+    parser.add_argument(
+        "--mpc",
+        type=float,
+        default=107.0,
+        metavar="SECONDS",
+        help="duration of the MPC's run (paper-mpc; default 107, 0: skip it)",
+    )
     parser.add_argument("--engine", help=argparse.SUPPRESS)
     parser.add_argument("--scenario", help=argparse.SUPPRESS)
     parser.add_argument("--duration", type=float, help=argparse.SUPPRESS)
@@ -438,7 +509,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.engine:
         return _engine(args)
     needed = [spec.partition("=")[0] for spec in args.scenarios]
-    problem = _unloadable(needed + (["paper-b"] if args.growth or args.parts else []))
+    needed += ["paper-b"] if args.growth or args.parts else []
+    problem = _unloadable(needed + (["paper-mpc"] if args.mpc > 0 else []))
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         return 2
@@ -456,6 +528,8 @@ def main(argv: list[str] | None = None) -> int:
             print(_growth("paper-b", args.growth, args.repeat, Path(tmp)))
         if args.parts:
             print(_parts_table("paper-b", 107.0, 0.05))
+        if args.mpc > 0:
+            print(_mpc_table(args.mpc, args.repeat))
     return 0
 
 

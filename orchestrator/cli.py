@@ -41,11 +41,13 @@ __all__ = ["main"]
 PAPER_CASES = (("A", "paper-a", "paper-a-tul"), ("B", "paper-b", "paper-b-tul"))
 """Table I's cases, in the paper's order: (case, scenario without TUL, scenario with TUL)."""
 
-COMPARISON_CONTROLLERS: tuple[tuple[str, str], ...] = (("model-based PID", "paper-pid"),)
+COMPARISON_CONTROLLERS: tuple[tuple[str, str], ...] = (
+    ("model-based PID", "paper-pid"),
+    ("model-based linear MPC", "paper-mpc"),
+)
 """The controllers ``compare`` runs beside the paper's cases: (Table I row label, scenario).
 
-Each is one run of the paper's task and one row of Table I, without a TUL variant. A
-model-based MPC is one more entry, ``("model-based linear MPC", "paper-mpc")``. An entry whose
+Each is one run of the paper's task and one row of Table I, without a TUL variant. An entry whose
 scenario is not a built-in, or does not load (its FMU not built, say), is not run: ``compare``
 warns, notes it under the table and runs the rest; the paper's four cases must load.
 """

@@ -102,3 +102,17 @@ def test_bench_refuses_cpus_it_cannot_use(cpus: str, message: str) -> None:
     )  # fmt: skip
     assert proc.returncode == 2
     assert message in proc.stderr
+
+
+def test_bench_reports_the_mpcs_solve_times_and_real_time_factor(fmu_dir: Path) -> None:
+    stdout, _ = _bench(
+        "--scenarios", "--growth", "--no-parts", "--repeat", "1", "--mpc", "5", fmu_dir=fmu_dir
+    )
+    _, _, line = stdout.partition("the model-based MPC: paper-mpc, 5 s on the fmpy master")
+    assert line, stdout
+    assert "real-time factor" in line
+    assert "20 QP solves a run (every 0.25 s)" in line  # 5 s at 0.25 s
+    numbers = [
+        float(w.rstrip(",;")) for w in line.split() if w.rstrip(",;").replace(".", "", 1).isdigit()
+    ]
+    assert all(n > 0 for n in numbers), line
