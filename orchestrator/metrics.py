@@ -1,4 +1,4 @@
-"""The metrics every run reports (``shared/spec/scenarios.md``, "Metrics every run reports").
+"""The metrics every run reports (``docs/scenarios.md``, "Metrics every run reports").
 
 Computed from a recorded run: a :class:`pandas.DataFrame` with a ``time`` column [s] and one
 column ``<instance>.<variable>`` per recorded variable, one row per (decimated) communication
@@ -65,7 +65,7 @@ target centre; r the target radius):
   sample is inside the circle, whether the heading stays within ±10°, and ``held``, both.
 
 The energy integrals are the plant's cumulative outputs, read from the last row
-(``shared/spec/platform.md``, "Energy"): thrust-squared reported in kN²·s (N²·s / 1e6), the
+(``docs/model.md``, "Energy metrics"): thrust-squared reported in kN²·s (N²·s / 1e6), the
 impulse in N·s, the propulsion energy in J.
 
 Only numpy and pandas: nothing here imports ``fmus``.

@@ -1,6 +1,6 @@
 """The thrust allocator: pseudo-inverse allocation over the available jets, and the TUL heuristic.
 
-``shared/spec/control.md``, section "Allocator"; paper sections II.B.1 and IV.
+``docs/allocation.md``; paper sections II.B.1 and IV.
 
 1. Allocation (2b), (3): f = B_a⁺·τ_cmd, B_a⁺ = B_aᵀ(B_a·B_aᵀ)⁻¹, where B_a keeps the columns of
    the jets whose ``jet_ok`` is true. With two jets B_a is 3×4 and still of full rank (every

@@ -1,4 +1,4 @@
-"""The backstepping controller of the paper, section III (``shared/spec/control.md``).
+"""The backstepping controller of the paper, section III (``docs/controllers.md``).
 
 Case A models the force response as first order (7a), case B as second order (7b). The law
 is written in the paper's notation: η = (x, y, ψ), ν = (u, v, r), τ = (F_x, F_y, N_z) in {B}.

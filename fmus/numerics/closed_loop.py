@@ -1,7 +1,7 @@
 """The whole system as a plain Python loop over the numerics, with no FMI at all.
 
 The same plant, controller and allocator the FMUs wrap, connected as the suite's default system
-(``shared/spec/interfaces.md``) and stepped in Gauss–Seidel order plant → controller →
+(``docs/interfaces.md``) and stepped in Gauss–Seidel order plant → controller →
 allocator: at every macro step the plant advances under the commands of the previous step,
 then the controller and the allocator sample its new outputs, so a command reaches the plant in
 the next plant step. It is the reference the co-simulation is compared against, and the floor

@@ -1,4 +1,4 @@
-"""The plant: platform Vereniki, its three jets and its sea (``shared/spec/platform.md``).
+"""The plant: platform Vereniki, its three jets and its sea (``docs/model.md``).
 
 Pure functions over an explicit, immutable state:
 

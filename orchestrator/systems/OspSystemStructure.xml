@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- The default system of the Vereniki suite (shared/spec/interfaces.md): the plant, the
+<!-- The default system of the Vereniki suite (docs/interfaces.md): the plant, the
      backstepping controller and the thrust allocator. FMU sources are relative to this file;
      the orchestrator also looks in build/fmus/. libcosim 0.11 needs the Algorithm element. -->
 <OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">

@@ -2,9 +2,9 @@
 constraints, a receding-horizon closed loop on the exact prediction model, the fallback, the
 warm start, a missing solver and bad parameters.
 
-Spec: ``shared/spec/mpc.md``. Per axis s = (e, ė, α), ë = α, α̇ = (a − α)/τ1 (ZOH at T_s);
-τ = T(ψ0)·a − h0 with T = blkdiag(m̂11·R(ψ0)ᵀ, m̂33); jet i's f_i = P_i·τ in the n-gon
-G·f_i ≤ J_max·cos(π/n).
+Design: ``docs/controllers.md`` ("The model-based MPC"). Per axis s = (e, ė, α), ë = α,
+α̇ = (a − α)/τ1 (ZOH at T_s); τ = T(ψ0)·a − h0 with T = blkdiag(m̂11·R(ψ0)ᵀ, m̂33); jet i's
+f_i = P_i·τ in the n-gon G·f_i ≤ J_max·cos(π/n).
 """
 
 from __future__ import annotations
