@@ -87,7 +87,7 @@ class SuiteSlave(Fmi2Slave):
     version = "0.1.0"
     description: ClassVar[str] = ""
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=107.0, step_size=0.05)
-    """The paper's task: 107 s at the communication step 0.05 s (``scenarios.md``)."""
+    """The paper's task: 107 s at the communication step 0.05 s (``docs/scenarios.md``)."""
     parameter_set: ClassVar[type[ParamSet] | None] = None
     """The wrapper's parameters: one FMI parameter per leaf, declared by ``__init__``."""
     interface: ClassVar[Interface] = Interface(())

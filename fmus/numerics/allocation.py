@@ -108,7 +108,7 @@ class TulParams(ParamSet):
 
 @dataclass(frozen=True)
 class AllocatorParams(ParamSet):
-    """Every number of the allocator (``control.md``); defaults keep the paper's behaviour."""
+    """Every number of the allocator (``docs/allocation.md``); defaults are the paper's."""
 
     _root: ClassVar[bool] = True
 
@@ -345,7 +345,7 @@ class AllocatorState:
 
 @dataclass(frozen=True)
 class AllocatorOutputs:
-    """What the allocator FMU publishes (``interfaces.md``), plus a warning to log once."""
+    """What the allocator FMU publishes (``docs/interfaces.md``), plus a warning to log once."""
 
     thrust_cmd: NDArray[np.float64]  # [N], (3,)
     angle_cmd: NDArray[np.float64]  # [rad] in (−π, π], (3,)

@@ -1,4 +1,4 @@
-"""Mass, Coriolis and Morison drag of the three columns (platform.md; paper eqs. 4–5)."""
+"""Mass, Coriolis and Morison drag of the three columns (docs/model.md; paper eqs. 4–5)."""
 
 from __future__ import annotations
 

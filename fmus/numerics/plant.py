@@ -153,7 +153,7 @@ class DropoutParams(ParamSet):
 
 @dataclass(frozen=True)
 class PlantParams(ParamSet):
-    """Every number of the plant (``platform.md``); defaults reproduce the paper's setting."""
+    """Every number of the plant (``docs/model.md``); defaults reproduce the paper's setting."""
 
     _root: ClassVar[bool] = True
 
@@ -332,7 +332,7 @@ class PlantState:
 
 @dataclass(frozen=True)
 class PlantOutputs:
-    """What the plant FMU publishes (``interfaces.md``); arrays in (A, B, C) or (x, y, ψ) order."""
+    """What the plant FMU publishes (``docs/interfaces.md``); arrays in (A, B, C) or (x, y, ψ)."""
 
     pose: NDArray[np.float64]
     velocity: NDArray[np.float64]

@@ -1,4 +1,4 @@
-"""Sensor noise: GNSS position, heading, Doppler velocity and yaw rate (platform.md, Sensors)."""
+"""Sensor noise: GNSS position, heading, Doppler velocity and yaw rate (docs/model.md, Sensors)."""
 
 from __future__ import annotations
 
