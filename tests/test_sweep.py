@@ -245,9 +245,10 @@ def test_the_directions_sweep() -> None:
     assert rotations == pytest.approx([math.radians(45 * k) for k in range(8)], abs=1e-15)
     assert {c.seed for c in sweep.cases} == {1, 2, 3}
     assert {c.scenario for c in sweep.cases} == {
-        "paper-a", "paper-a-tul", "paper-b", "paper-b-tul", "paper-pid", "paper-efficient",
+        "paper-a", "paper-a-tul", "paper-b", "paper-b-tul", "paper-pid", "paper-mpc",
+        "paper-efficient",
     }  # fmt: skip
-    assert len(sweep.cases) == 6 * 8 * 3
+    assert len(sweep.cases) == 7 * 8 * 3
 
 
 def test_set_applies_to_every_case_and_changes_the_ids(
