@@ -165,24 +165,67 @@ def test_built_fmu_is_clean_and_documented(fmu_dir: Path) -> None:
     assert interface_table(fmu) in readme, "run `python build_fmus.py && python -m fmus.docs`"
 
 
-@pytest.mark.fmu
-def test_built_fmu_matches_numerics(fmu_dir: Path, tmp_path: Path) -> None:
-    rows = input_sequence()
-    fmu = str(fmu_dir / "BacksteppingController.fmu")
-    runs = [
+def case_runs(fmu: str, cases: dict[str, dict[str, Any]], rows: np.ndarray) -> list[dict[str, Any]]:
+    """Runs (for ``run_fmus``) of a controller FMU on ``rows`` of INPUTS, one per case."""
+    return [
         {
             "fmu": fmu,
             "instance": case,
-            "parameters": CASES[case],
+            "parameters": cases[case],
             "inputs": dict(zip(INPUTS, map(float, rows[0]), strict=True)),
             "events": _events(rows),
             "steps": STEPS,
             "step_size": H,
             "outputs": OUTPUTS,
         }
-        for case in sorted(CASES)
+        for case in sorted(cases)
     ]
-    result = run_fmus(runs, tmp_path)
+
+
+def bad_runs(fmu: str, bad_parameters: dict[str, Any]) -> list[dict[str, Any]]:
+    """Two runs of a controller FMU: ``bad_params`` with ``bad_parameters``, and ``bad_input``
+    with a NaN ``pose_meas.y`` at its third step."""
+    events = _events(input_sequence(4))
+    events[2][1] = {**events[2][1], "pose_meas.y": float("nan")}
+    return [
+        {
+            "fmu": fmu,
+            "instance": "bad_params",
+            "parameters": bad_parameters,
+            "steps": 1,
+            "step_size": H,
+            "outputs": OUTPUTS,
+        },
+        {
+            "fmu": fmu,
+            "instance": "bad_input",
+            "events": events,
+            "steps": 4,
+            "step_size": H,
+            "outputs": OUTPUTS,
+            "continue_on_error": True,
+        },
+    ]
+
+
+def check_bad_runs(result: dict[str, Any], texts: list[str]) -> None:
+    """The last two runs of ``result`` are :func:`bad_runs`: refused at initialization naming
+    each of ``texts``, and a refused step (discard) naming the NaN, the state kept."""
+    bad_params, bad_input = result["runs"][-2:]
+    logged = {(inst, m) for inst, _, m in result["log"]}
+    assert bad_params["failed_at"] == 0
+    for text in texts:
+        assert any(i == "bad_params" and text in m for i, m in logged), text
+    assert bad_input["failed_at"] == 3
+    assert "discard" in bad_input["error"]
+    assert any(i == "bad_input" and "pose_meas.y = nan" in m for i, m in logged)
+    assert bad_input["trajectory"][3] == bad_input["trajectory"][2]
+
+
+@pytest.mark.fmu
+def test_built_fmu_matches_numerics(fmu_dir: Path, tmp_path: Path) -> None:
+    rows = input_sequence()
+    result = run_fmus(case_runs(str(fmu_dir / "BacksteppingController.fmu"), CASES, rows), tmp_path)
     for case, run in zip(sorted(CASES), result["runs"], strict=True):
         assert run["error"] is None, run["error"]
         np.testing.assert_allclose(
@@ -193,38 +236,5 @@ def test_built_fmu_matches_numerics(fmu_dir: Path, tmp_path: Path) -> None:
 @pytest.mark.fmu
 def test_built_fmu_refuses_bad_input(fmu_dir: Path, tmp_path: Path) -> None:
     fmu = str(fmu_dir / "BacksteppingController.fmu")
-    rows = input_sequence(4)
-    events = _events(rows)
-    events[2][1] = {**events[2][1], "pose_meas.y": float("nan")}
-    result = run_fmus(
-        [
-            {
-                "fmu": fmu,
-                "instance": "bad_params",
-                "parameters": {"variant": 0, "gains_b.tau2": -1.0},
-                "steps": 1,
-                "step_size": H,
-                "outputs": OUTPUTS,
-            },
-            {
-                "fmu": fmu,
-                "instance": "bad_input",
-                "events": events,
-                "steps": 4,
-                "step_size": H,
-                "outputs": OUTPUTS,
-                "continue_on_error": True,
-            },
-        ],
-        tmp_path,
-    )
-    bad_params, bad_input = result["runs"]
-    assert bad_params["failed_at"] == 0
-    logged = {(inst, m) for inst, _, m in result["log"]}
-    assert any(i == "bad_params" and "variant = 0" in m for i, m in logged)
-    assert any(i == "bad_params" and "gains_b.tau2 = -1.0" in m for i, m in logged)
-    assert bad_input["failed_at"] == 3
-    assert "discard" in bad_input["error"]
-    assert any(i == "bad_input" and "pose_meas.y = nan" in m for i, m in logged)
-    traj = bad_input["trajectory"]
-    assert traj[3] == traj[2]
+    result = run_fmus(bad_runs(fmu, {"variant": 0, "gains_b.tau2": -1.0}), tmp_path)
+    check_bad_runs(result, ["variant = 0", "gains_b.tau2 = -1.0"])

@@ -31,7 +31,15 @@ from fmus.numerics.parameters import from_flat
 from fmus.numerics.platform import D_AG, D_DC, D_DG, THRUST_MAX
 
 from .conftest import ROOT, run_fmus
-from .test_controller_fmu import INPUTS, OUTPUTS, STEPS, H, input_sequence, law_run, wrapper_run
+from .test_controller_fmu import (
+    H,
+    bad_runs,
+    case_runs,
+    check_bad_runs,
+    input_sequence,
+    law_run,
+    wrapper_run,
+)
 from .test_controller_fmu import _slave as _controller_slave
 
 ZERO3 = np.zeros(3)
@@ -265,10 +273,6 @@ def test_wrapper_publishes_the_solver_record_and_plans_with_the_jets_it_is_given
 # ------------------------------------------------------------------ the built FMU
 
 
-def _events(rows: np.ndarray) -> list[list[Any]]:
-    return [[k, dict(zip(INPUTS, map(float, row), strict=True))] for k, row in enumerate(rows[1:])]
-
-
 @pytest.mark.fmu
 def test_built_fmu_is_clean_documented_and_lists_its_requirements(fmu_dir: Path) -> None:
     fmu = fmu_dir / "ModelBasedMpcController.fmu"
@@ -286,53 +290,14 @@ def test_built_fmu_is_clean_documented_and_lists_its_requirements(fmu_dir: Path)
 def test_built_fmu_matches_numerics_and_refuses_bad_input(fmu_dir: Path, tmp_path: Path) -> None:
     rows = input_sequence()
     fmu = str(fmu_dir / "ModelBasedMpcController.fmu")
-    runs = [
-        {
-            "fmu": fmu,
-            "instance": case,
-            "parameters": CASES[case],
-            "inputs": dict(zip(INPUTS, map(float, rows[0]), strict=True)),
-            "events": _events(rows),
-            "steps": STEPS,
-            "step_size": H,
-            "outputs": OUTPUTS,
-        }
-        for case in sorted(CASES)
-    ]
-    bad_events = _events(rows[:5])
-    bad_events[2][1] = {**bad_events[2][1], "pose_meas.y": float("nan")}
-    runs += [
-        {
-            "fmu": fmu,
-            "instance": "bad_params",
-            "parameters": {"mpc.polygon_sides": 1},
-            "steps": 1,
-            "step_size": H,
-            "outputs": OUTPUTS,
-        },
-        {
-            "fmu": fmu,
-            "instance": "bad_input",
-            "events": bad_events,
-            "steps": 4,
-            "step_size": H,
-            "outputs": OUTPUTS,
-            "continue_on_error": True,
-        },
-    ]
+    runs = case_runs(fmu, CASES, rows) + bad_runs(fmu, {"mpc.polygon_sides": 1})
     result = run_fmus(runs, tmp_path)
     for case, run in zip(sorted(CASES), result["runs"], strict=False):
         assert run["error"] is None, run["error"]
         np.testing.assert_allclose(
             np.array(run["trajectory"]), numerics_run(CASES[case], rows), rtol=0, atol=1e-9
         )
-    bad_params, bad_input = result["runs"][-2:]
-    logged = {(inst, m) for inst, _, m in result["log"]}
-    assert bad_params["failed_at"] == 0
-    assert any(i == "bad_params" and "mpc.polygon_sides = 1" in m for i, m in logged)
-    assert bad_input["failed_at"] == 3
-    assert "discard" in bad_input["error"]
-    assert any(i == "bad_input" and "pose_meas.y = nan" in m for i, m in logged)
+    check_bad_runs(result, ["mpc.polygon_sides = 1"])
 
 
 NO_OSQP = r"""

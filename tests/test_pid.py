@@ -34,8 +34,10 @@ from .test_backstepping import _rk4, angle, load3, vec3, vel3
 from .test_controller_fmu import (
     INPUTS,
     OUTPUTS,
-    STEPS,
     H,
+    bad_runs,
+    case_runs,
+    check_bad_runs,
     input_sequence,
     law_run,
     wrapper_run,
@@ -522,10 +524,6 @@ def test_catalogue_groups_are_the_backstepping_controllers() -> None:
 # ------------------------------------------------------------------ the built FMU
 
 
-def _events(rows: np.ndarray) -> list[list[Any]]:
-    return [[k, dict(zip(INPUTS, map(float, row), strict=True))] for k, row in enumerate(rows[1:])]
-
-
 @pytest.mark.fmu
 def test_built_fmu_is_clean_documented_and_ships_its_own_doc(fmu_dir: Path) -> None:
     fmu = fmu_dir / "ModelBasedPidController.fmu"
@@ -557,54 +555,13 @@ def test_built_fmu_has_the_backstepping_interface(fmu_dir: Path) -> None:
 def test_built_fmu_matches_numerics_and_refuses_bad_input(fmu_dir: Path, tmp_path: Path) -> None:
     rows = input_sequence()
     fmu = str(fmu_dir / "ModelBasedPidController.fmu")
-    runs = [
-        {
-            "fmu": fmu,
-            "instance": case,
-            "parameters": CASES[case],
-            "inputs": dict(zip(INPUTS, map(float, rows[0]), strict=True)),
-            "events": _events(rows),
-            "steps": STEPS,
-            "step_size": H,
-            "outputs": OUTPUTS,
-        }
-        for case in sorted(CASES)
-    ]
-    bad_events = _events(rows[:5])
-    bad_events[2][1] = {**bad_events[2][1], "pose_meas.y": float("nan")}
-    runs += [
-        {
-            "fmu": fmu,
-            "instance": "bad_params",
-            "parameters": {"yaw.zeta": -1.0},
-            "steps": 1,
-            "step_size": H,
-            "outputs": OUTPUTS,
-        },
-        {
-            "fmu": fmu,
-            "instance": "bad_input",
-            "events": bad_events,
-            "steps": 4,
-            "step_size": H,
-            "outputs": OUTPUTS,
-            "continue_on_error": True,
-        },
-    ]
-    result = run_fmus(runs, tmp_path)
+    result = run_fmus(case_runs(fmu, CASES, rows) + bad_runs(fmu, {"yaw.zeta": -1.0}), tmp_path)
     for case, run in zip(sorted(CASES), result["runs"], strict=False):
         assert run["error"] is None, run["error"]
         np.testing.assert_allclose(
             np.array(run["trajectory"]), numerics_run(CASES[case], rows), rtol=0, atol=1e-12
         )
-    bad_params, bad_input = result["runs"][-2:]
-    logged = {(inst, m) for inst, _, m in result["log"]}
-    assert bad_params["failed_at"] == 0
-    assert any(i == "bad_params" and "yaw.zeta = -1.0" in m for i, m in logged)
-    assert bad_input["failed_at"] == 3
-    assert "discard" in bad_input["error"]
-    assert any(i == "bad_input" and "pose_meas.y = nan" in m for i, m in logged)
-    assert bad_input["trajectory"][3] == bad_input["trajectory"][2]
+    check_bad_runs(result, ["yaw.zeta = -1.0"])
 
 
 @pytest.mark.fmu
