@@ -42,6 +42,15 @@ NO_VARIANT = "\N{EM DASH}"  # a cell with no value by construction: no TUL varia
 PAPER_TABLE_ONE: dict[str, tuple[float, float]] = {"A": (1.28e5, 1.04e5), "B": (1.28e5, 5.18e4)}
 
 _MINUS = "\N{MINUS SIGN}"
+_ENERGY_COLUMNS = (
+    "case",
+    "without TUL [kN²·s]",
+    "with TUL [kN²·s]",
+    "reduction",
+    "paper without TUL",
+    "paper with TUL",
+    "paper reduction",
+)  # Table I's first columns: ours, then the paper's
 
 
 @dataclass(frozen=True)
@@ -167,16 +176,7 @@ def format_table_one(rows: Sequence[TableOneRow]) -> str:
     run's weak-positioning flag. The paper's reductions are computed from its printed energies
     (they match its printed −18.75 % and −59.53 %).
     """
-    header = (
-        "case",
-        "without TUL [kN²·s]",
-        "with TUL [kN²·s]",
-        "reduction",
-        "paper without TUL",
-        "paper with TUL",
-        "paper reduction",
-        "weak positioning (without / with TUL)",
-    )
+    header = (*_ENERGY_COLUMNS, "weak positioning (without / with TUL)")
     body = [
         [*_energy_cells(row), f"{_flag(row.weak_no_tul)} / {_tul(row, _flag(row.weak_tul))}"]
         for row in rows
@@ -219,13 +219,7 @@ def format_table_one_extended(rows: Sequence[TableOneRow]) -> str:
     variant (a comparison controller) reads "—" in every with-TUL, reduction and paper cell.
     """
     header = (
-        "case",
-        "without TUL [kN²·s]",
-        "with TUL [kN²·s]",
-        "reduction",
-        "paper without TUL",
-        "paper with TUL",
-        "paper reduction",
+        *_ENERGY_COLUMNS,
         "runs",
         "t_in [s] (without / with TUL)",
         "weak positioning (without / with TUL)",
