@@ -212,7 +212,7 @@ _README = """# {title}
 
 Exported by `vereniki-cosim export {name}` from the Vereniki co-simulation suite: the
 scenario's system ({instances}), its start values, {duration} s at a step of {step} s.
-Every file here runs without the suite installed; the FMUs need a Python 3 with numpy.
+Every file here runs without the suite installed; the FMUs need a Python 3 with {needs}.
 
 | file | what |
 |---|---|
@@ -275,6 +275,21 @@ Without them the host fails to load the FMU (`undefined symbol: _Py_NoneStruct`)
 """
 
 
+def _host_needs(fmus: list[Path]) -> str:
+    """What the FMUs' ``resources/requirements.txt`` ask of the host's Python, in words."""
+    extra = []
+    for fmu in fmus:
+        with zipfile.ZipFile(fmu) as z:
+            if "resources/requirements.txt" not in z.namelist():
+                continue
+            lines = z.read("resources/requirements.txt").decode().splitlines()
+        names = [n for n in (line.split("#")[0].strip() for line in lines) if n]
+        names = [f"`{n}`" for n in names if not n.startswith("numpy")]
+        if names:
+            extra.append(f"for `{fmu.name}` also {' and '.join(names)} (its requirements.txt)")
+    return "numpy" + (", and " + "; ".join(extra) if extra else "")
+
+
 def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
     """Write the folder for ``scenario`` into ``dest``; return the files written.
 
@@ -312,6 +327,7 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
         _README.format(
             title=scenario.title,
             name=scenario.name,
+            needs=_host_needs([p for p in written if p.suffix == ".fmu"]),
             duration=scenario.duration,
             step=scenario.step,
             instances=", ".join(s.name for s in scenario.system.simulators),

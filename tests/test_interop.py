@@ -223,6 +223,8 @@ def test_the_mpc_runs_the_same_in_libcosim_ecos_and_our_jacobi(
     ecos = _ecos(exported_mpc / "vereniki.ssp", tmp_path / "ecos.csv")
     _same_trajectory(ours, lib)
     _same_trajectory(lib, ecos)
+    readme = (exported_mpc / "README.md").read_text()  # what the host needs beyond numpy
+    assert "for `ModelBasedMpcController.fmu` also `osqp>=1.0` and `scipy`" in readme
 
 
 def test_same_trajectory_in_ecos(exported: Path, tmp_path: Path) -> None:
