@@ -297,7 +297,7 @@ def write_table_one(
         "(E_with TUL − E_without TUL) / E_without TUL; the paper's is computed from its printed "
         "energies (it matches its printed −18.75 % and −59.53 %). t_in is the time from which "
         "the true position stays inside the target circle to the end of the run. "
-        f"\"{NO_VARIANT}\": the controller has no TUL variant, and the paper gives no energy "
+        f'"{NO_VARIANT}": the controller has no TUL variant, and the paper gives no energy '
         "for it.",
     ]
     if notes:
