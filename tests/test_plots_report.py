@@ -291,9 +291,7 @@ def test_write_paper_figures_writes_fig4_to_fig8(without_tul, run, tmp_path):
     assert plt.get_fignums() == []
 
 
-def test_write_paper_figures_skips_a_figure_without_its_columns(
-    without_tul, run, tmp_path, caplog
-):
+def test_write_paper_figures_skips_a_figure_without_its_columns(without_tul, run, tmp_path, caplog):
     no_sea = without_tul.drop(columns=list(SEA_COLUMNS))
     runs = {"a": no_sea, "a-tul": run}
     with caplog.at_level(logging.WARNING, logger="orchestrator.figures"):
@@ -386,7 +384,13 @@ def test_write_table_one_markdown_and_csv(table_rows: list[TableOneRow], tmp_pat
     assert pid["scenario_without_tul"] == "paper-pid"
     assert float(pid["energy_without_tul_kN2s"]) == 2.8e4
     assert float(pid["entry_time_without_tul_s"]) == 39.9
-    for key in ("scenario_with_tul", "energy_with_tul_kN2s", "reduction_percent",
-                "paper_energy_without_tul_kN2s", "paper_reduction_percent", "weak_with_tul"):
+    for key in (
+        "scenario_with_tul",
+        "energy_with_tul_kN2s",
+        "reduction_percent",
+        "paper_energy_without_tul_kN2s",
+        "paper_reduction_percent",
+        "weak_with_tul",
+    ):
         assert pid[key] == "", key  # fmt: skip
     assert (pid["has_tul_variant"], a["has_tul_variant"]) == ("false", "true")
