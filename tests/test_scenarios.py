@@ -29,6 +29,7 @@ EXPECTED = {
     "jet-failure",
     "gnss-dropout",
     "paper-pid",
+    "paper-mpc",
 }
 GOOD = """
 title = "a user's scenario"
