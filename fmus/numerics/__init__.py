@@ -6,7 +6,8 @@ numbers), :mod:`.kinematics`, :mod:`.geometry` (the control matrix B), :mod:`.hy
 state, step and outputs); :mod:`.dp_control` (what every controller shares: inputs, outputs,
 estimated model, state estimate), :mod:`.observer` (the EKF), :mod:`.backstepping`,
 :mod:`.pid` and the MPC (:mod:`.mpc`, :mod:`.model_based_mpc`) controllers;
-:mod:`.allocation` (allocation and TUL); :mod:`.closed_loop` (the system as a plain loop).
+:mod:`.allocation` (allocation and TUL); :mod:`.closed_loop` (the system as a plain loop);
+:mod:`.capability` (the static DP capability: the strongest sea the jets can balance).
 Nothing here imports pythonfmu, fmpy or the orchestrator; the MPC's QP solver (OSQP) is the one
 package beyond numpy, imported only when an MPC is built.
 

@@ -14,14 +14,44 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "WMO_BEAUFORT",
     "GustField",
     "WaveMotionModel",
     "gauss_markov_step",
     "harris_spectrum",
     "wind_load",
+    "wmo_wave_height",
 ]
 
+WMO_BEAUFORT = (
+    # (Beaufort number, upper bound of its mean wind [m/s], probable wave height H [m]), WMO.
+    (0, 0.2, 0.0),
+    (1, 1.5, 0.1),
+    (2, 3.3, 0.2),
+    (3, 5.4, 0.6),
+    (4, 7.9, 1.0),
+    (5, 10.7, 2.0),
+    (6, 13.8, 3.0),
+    (7, 17.1, 4.0),
+    (8, 20.7, 5.5),
+    (9, 24.4, 7.0),
+)
+"""The WMO Beaufort scale as the DP capability convention uses it (DNV-ST-0111 practice)."""
+
 _MEMO_SIZE = 4
+
+
+def wmo_wave_height(wind_speed: float) -> float:
+    """The WMO probable wave height H [m] of a mean wind speed [m/s]: linear in the wind speed
+    between the upper bounds of the Beaufort classes (:data:`WMO_BEAUFORT`), 0 at calm.
+
+    Raises ``ValueError`` beyond Beaufort 9 (24.4 m/s), where the table ends.
+    """
+    if not 0.0 <= wind_speed <= WMO_BEAUFORT[-1][1]:
+        raise ValueError(f"wind speed {wind_speed} m/s is outside 0 … {WMO_BEAUFORT[-1][1]} m/s")
+    speeds = [0.0] + [v for _, v, _ in WMO_BEAUFORT]
+    heights = [0.0] + [h for _, _, h in WMO_BEAUFORT]
+    return float(np.interp(wind_speed, speeds, heights))
 
 
 def harris_spectrum(

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..interfaces import PlantSignals as S
-from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load
+from .environment import GustField, WaveMotionModel, gauss_markov_step, wind_load, wmo_wave_height
 from .errors import InputError, Problem, all_finite
 from .geometry import column_positions, control_matrix, jet_load
 from .hydrodynamics import coriolis_load, drag_load, mass_diagonal
@@ -35,6 +35,7 @@ from .records import evolve
 from .sensors import draw_noise
 
 __all__ = [
+    "REFERENCE_WAVE_HEIGHT",
     "CurrentParams",
     "InitialPose",
     "NoiseParams",
@@ -42,9 +43,13 @@ __all__ = [
     "PlantOutputs",
     "PlantParams",
     "PlantState",
+    "SeaStateParams",
     "WavesParams",
     "WindParams",
+    "apply_sea_state",
     "initial_state",
+    "mean_environment_load",
+    "mean_environment_parts",
     "outputs",
     "step",
 ]
@@ -143,6 +148,61 @@ class NoiseParams(ParamSet):
     )
 
 
+REFERENCE_WAVE_HEIGHT = 1.0
+"""[m] the wave height of the ``waves.drift_*`` parameters as given: the default sea, Beaufort 4."""
+
+
+@dataclass(frozen=True)
+class SeaStateParams(ParamSet):
+    """One number for the whole sea, the DP capability convention (DNV-ST-0111): wind, waves and
+    current from one direction, the wave drift scaled with the WMO wave height squared."""
+
+    enabled: bool = param(
+        False,
+        doc="set the whole sea from wind_speed and from_direction (the DP capability "
+        "convention); false: every load as its own parameters say",
+    )
+    wind_speed: float = param(
+        7.0,
+        unit="m/s",
+        ge=0.0,
+        le=24.4,
+        doc="mean wind speed U that sets the whole sea: wind.speed = U, the wave drift "
+        "(waves.drift_mean, drift_std, drift_max) times (H(U) / 1 m)^2, H the WMO probable wave "
+        "height, wind, waves and current from from_direction (current.speed kept)",
+    )
+    from_direction: float = param(
+        0.0,
+        unit="rad",
+        display_unit="deg",
+        doc="where wind, waves and current come from, in {I} from x (with the platform at "
+        "heading 0: relative to the bow)",
+    )
+
+
+def apply_sea_state(params: PlantParams) -> PlantParams:
+    """``params`` with the sea that ``sea_state`` sets, and ``sea_state`` then off (so applying it
+    twice changes nothing); ``params`` itself when ``sea_state.enabled`` is false."""
+    sea = params.sea_state
+    if not sea.enabled:
+        return params
+    scale = (wmo_wave_height(sea.wind_speed) / REFERENCE_WAVE_HEIGHT) ** 2
+    toward = sea.from_direction + math.pi
+    w = params.waves
+    return params.replace(
+        **{
+            "wind.speed": sea.wind_speed,
+            "wind.direction": toward,
+            "current.direction": toward,
+            "waves.direction": toward,
+            "waves.drift_mean": w.drift_mean * scale,
+            "waves.drift_std": w.drift_std * scale,
+            "waves.drift_max": w.drift_max * scale,
+            "sea_state.enabled": False,
+        }
+    )
+
+
 @dataclass(frozen=True)
 class DropoutParams(ParamSet):
     """GNSS dropout: position outputs hold their last value over [start, start + duration)."""
@@ -198,6 +258,7 @@ class PlantParams(ParamSet):
     waves: WavesParams = group(WavesParams, "waves")
     noise: NoiseParams = group(NoiseParams, "sensor noise")
     gnss_dropout: DropoutParams = group(DropoutParams, "GNSS dropout")
+    sea_state: SeaStateParams = group(SeaStateParams, "one number for the whole sea")
     sea_rotation: float = param(
         0.0,
         unit="rad",
@@ -273,7 +334,9 @@ class PlantModel:
 
     @classmethod
     def from_params(cls, params: PlantParams) -> PlantModel:
-        """Derive the model constants; ``params`` was validated on construction."""
+        """Derive the model constants; ``params`` was validated on construction. The model's
+        ``params`` are the ones it runs with: those given, with the sea ``sea_state`` sets."""
+        params = apply_sea_state(params)
         positions = column_positions(params.d_AG, params.d_DG, params.d_DC)
         m11, m33 = mass_diagonal(params.mass, params.added_mass, params.inertia_zz, positions)
         w = params.waves
@@ -371,12 +434,52 @@ def _env_load(
 ) -> tuple[float, float, float]:
     """Wind + wave-drift load in {B} at time t [N, N, N·m] (q_dist)."""
     w = model.params.wind
-    speed = w.speed + (gusts(t) if w.gusts else 0.0)
+    return _wind_and_drift(model, w.speed + (gusts(t) if w.gusts else 0.0), env[1], psi, u, v)
+
+
+def _wind_and_drift(
+    model: PlantModel, wind_speed: float, drift: float, psi: float, u: float, v: float
+) -> tuple[float, float, float]:
+    """The load in {B} of the wind at ``wind_speed`` and of the wave drift ``drift`` [N]."""
+    w = model.params.wind
     wx, wy, wn = wind_load(
-        speed, model.wind_direction, psi, u, v, w.air_density, w.C_w, w.area, w.C_N, w.moment_arm
-    ).tolist()
-    drift, ang = env[1], model.wave_direction - psi
+        wind_speed, model.wind_direction, psi, u, v, w.air_density, w.C_w, w.area, w.C_N,
+        w.moment_arm,
+    ).tolist()  # fmt: skip
+    ang = model.wave_direction - psi
     return wx + drift * math.cos(ang), wy + drift * math.sin(ang), wn
+
+
+def _current_body(model: PlantModel, speed: float, psi: float) -> tuple[float, float]:
+    """The current's velocity (u_c, v_c) in {B} [m/s] at heading ψ."""
+    ang = model.current_direction - psi
+    return speed * math.cos(ang), speed * math.sin(ang)
+
+
+def mean_environment_parts(
+    model: PlantModel, psi: float = 0.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The parts of :func:`mean_environment_load` at rest, in {B} [N, N, N·m]: the wind's per
+    (m/s)² of mean wind (at rest the wind load is exactly quadratic in the speed), the wave
+    drift's per newton of drift force, and the mean current's drag."""
+    p = model.params
+    wind = _wind_and_drift(model, 1.0, 0.0, psi, 0.0, 0.0)
+    drift = _wind_and_drift(model, 0.0, 1.0, psi, 0.0, 0.0)
+    u_c, v_c = _current_body(model, p.current.speed, psi)
+    current = drag_load(p.drag, model.position_rows, 0.0, 0.0, 0.0, u_c, v_c)
+    return np.array(wind), np.array(drift), np.array(current)
+
+
+def mean_environment_load(model: PlantModel, psi: float = 0.0) -> NDArray[np.float64]:
+    """The mean environmental load on the platform at rest at heading ψ [N, N, N·m], {B}: the
+    wind at its mean speed (no gust), the mean wave drift, and the drag of the mean current on
+    the columns at zero platform velocity — what the jets must balance on average (the static
+    DP capability's load)."""
+    p = model.params
+    wx, wy, wn = _wind_and_drift(model, p.wind.speed, p.waves.drift_mean, psi, 0.0, 0.0)
+    u_c, v_c = _current_body(model, p.current.speed, psi)
+    cx, cy, cn = drag_load(p.drag, model.position_rows, 0.0, 0.0, 0.0, u_c, v_c)
+    return np.array([wx + cx, wy + cy, wn + cn])
 
 
 def _derivative(
@@ -400,8 +503,7 @@ def _derivative(
     psi, (u, v, r) = x[_ETA][2], x[_NU]
     thrust, angle = x[_J], x[_PHI]
     c, s = math.cos(psi), math.sin(psi)
-    ang_c = model.current_direction - psi
-    u_c, v_c = env[0] * math.cos(ang_c), env[0] * math.sin(ang_c)
+    u_c, v_c = _current_body(model, env[0], psi)
     fx, fy, n = drag_load(p.drag, model.position_rows, u, v, r, u_c, v_c)
     ex, ey, en = _env_load(model, env, t, psi, u, v, gusts)
     jx, jy, jn = jet_load(model.B_rows, thrust, angle)
