@@ -148,6 +148,40 @@ def _check_overrides(
     return problems
 
 
+def check_cases(sweep: Sweep) -> None:
+    """Put the sweep's cases through the scenario loader before anything runs: every variant's
+    scenario with its ``set``, the sweep's ``--set`` and each grid key at a value of each type
+    its grid holds (cases differ only in such values and in the seed). Raises one
+    :class:`ScenarioError` listing every problem, each under its variant (needs the FMUs built:
+    the loader reads their model descriptions)."""
+    problems: list[tuple[str, str]] = []
+    grid: dict[str, list[Any]] = {}
+    for case in sweep.cases:
+        for key, value in case.grid.items():
+            values = grid.setdefault(key, [])
+            if all(type(v) is not type(value) for v in values):
+                values.append(value)
+    shapes = [{k: v[0] for k, v in grid.items()}]
+    shapes += [{**shapes[0], k: v} for k, vs in grid.items() for v in vs[1:]]
+    seen: set[str] = set()
+    for case in sweep.cases:
+        if case.variant in seen:
+            continue
+        seen.add(case.variant)
+        for shape in shapes:
+            fixed = {k: v for k, v in case.overrides.items() if k not in case.grid}
+            try:
+                load_scenario(case.scenario, overrides={**fixed, **shape})
+            except ScenarioError as err:
+                for key, message in err.problems:
+                    where = key.removeprefix("parameters.") or case.scenario
+                    item = (f"variant {case.variant!r}: {where}", message)
+                    if item not in problems:
+                        problems.append(item)
+    if problems:
+        raise ScenarioError(sweep.name, problems)
+
+
 def load_sweep(source: str | Path, overrides: dict[str, Any] | None = None) -> Sweep:
     """A built-in sweep by name, or a TOML file; every problem listed in one ScenarioError.
 
@@ -374,6 +408,7 @@ def run_sweep(
     (their old rows are dropped first), for failures that were the machine's, not the case's.
     """
     out = Path(out)
+    check_cases(sweep)  # a typo fails here, once, not in every case after the cluster started
     out.mkdir(parents=True, exist_ok=True)
     table = out / "cases.csv"
     if retry_failed and table.is_file():

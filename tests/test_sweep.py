@@ -331,3 +331,38 @@ def test_a_sweep_with_set_runs_its_own_cases(fmu_dir: Path, tmp_path: Path) -> N
     assert len(rows) == 2
     assert (rows["status"] == "ok").all()
     assert rows["final_distance_m"].nunique() == 2
+
+
+TYPOS = """
+title = "typos"
+seeds = [1]
+duration = 1.0
+[[variants]]
+name = "A"
+scenario = "paper-a"
+set = { "controller.gains_a.kk" = 0.1 }
+[[variants]]
+name = "ghost"
+scenario = "paper-zz"
+[grid]
+"controller.mass_eror" = [-0.5, 0.0]
+"""
+
+
+def test_every_case_goes_through_the_scenario_loader_before_anything_runs(
+    fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    """A misspelt variable in a variant's set and in a grid key, and a scenario that does not
+    exist: one message naming each under its variant, exit 2, and no case run."""
+    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    path = tmp_path / "typos.toml"
+    path.write_text(TYPOS)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--serial"]) == 2
+    err = capsys.readouterr().err
+    assert "3 problem(s)" in err
+    assert "variant 'A': controller.gains_a.kk: controller (BacksteppingController) has no " in err
+    assert "variant 'A': controller.mass_eror: controller" in err
+    assert "variant 'ghost': paper-zz: no such file or built-in scenario" in err
+    assert "Traceback" not in err
+    assert not out.exists()  # refused before anything ran
