@@ -20,6 +20,7 @@ import pytest
 
 from .conftest import ROOT
 
+
 def _imports(path: Path) -> list[tuple[str, int, bool]]:
     """(absolute module, line, at module level) of every import in ``path``."""
     tree = ast.parse(path.read_text(), str(path))
