@@ -22,14 +22,8 @@ from .export import export_scenario
 from .report import TableOneRow, format_table_one_extended, write_table_one
 from .run import RunError, run_scenario
 from .scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
-from .sweep import (
-    DIRECTION_KEY,
-    direction_table,
-    format_direction_table,
-    load_sweep,
-    run_sweep,
-    table_two,
-)
+from .studies import STUDIES
+from .sweep import load_sweep, run_sweep
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -179,14 +173,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if sweep.overrides:
             fixed = ", ".join(f"{key} = {value!r}" for key, value in sweep.overrides.items())
             print(f"every case with {fixed}")
-        if "controller.mass_error" in rows.columns:
-            print(table_two(rows).drop(columns="success_rate_by_error").to_string(index=False))
-        if DIRECTION_KEY in rows.columns:
-            print(format_direction_table(direction_table(rows)))
-    if "allocator.tul.a" in rows.columns and len(rows):
-        from .plots import plot_sweep_curve  # noqa: PLC0415 - matplotlib only when plotting
-
-        figure = plot_sweep_curve(rows, out / "tul-a.png")
+    study = STUDIES.get(sweep.study or "")
+    if study is not None and study.report is not None and not args.quiet and len(rows):
+        print(study.report(rows))
+    if study is not None and study.figure is not None and len(rows):
+        figure = study.figure(rows, out)
         if not args.quiet:
             print(f"plot: {figure}")
     return 0

@@ -18,6 +18,7 @@ from orchestrator.scenario import ScenarioError
 from orchestrator.sweep import (
     Case,
     Sweep,
+    builtin_sweeps,
     direction_table,
     format_direction_table,
     load_sweep,
@@ -366,3 +367,24 @@ def test_every_case_goes_through_the_scenario_loader_before_anything_runs(
     assert "variant 'ghost': paper-zz: no such file or built-in scenario" in err
     assert "Traceback" not in err
     assert not out.exists()  # refused before anything ran
+
+
+def test_a_sweep_names_its_study_and_a_wrong_one_is_refused(tmp_path: Path) -> None:
+    """The CLI reads what to print from the study a sweep file names, not from its columns."""
+    assert {name: load_sweep(name).study for name in builtin_sweeps()} == {
+        "directions": "directions",
+        "monte-carlo": None,
+        "table2": "table2",
+        "table2-mpc-observer": "table2",
+        "table2-smoke": "table2",
+        "tul-a": "tul-a",
+    }
+    for study, message in (
+        ("tabel2", "unknown study 'tabel2': one of table2, directions, tul-a"),
+        ("directions", "directions analyses the grid key 'plant.sea_rotation'"),
+    ):
+        path = tmp_path / "mine.toml"
+        path.write_text(f'study = "{study}"\n' + SWEEP)
+        with pytest.raises(ScenarioError) as info:
+            load_sweep(path)
+        assert ("study", message) in info.value.problems
