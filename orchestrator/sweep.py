@@ -27,6 +27,7 @@ cases, never those another ``--set`` left in the same ``cases.csv``).
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import hashlib
 import importlib.util
 import json
@@ -48,6 +49,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from .master import UNPACK_DIR_ENV
+from .metrics import Metrics
 from .scenario import ScenarioError, load_scenario
 from .studies import (  # the analyses of the built-in studies (re-exported: their old home)
     DIRECTION_KEY,
@@ -374,26 +376,20 @@ def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
         f.write(text)
 
 
-def _columns(sweep: Sweep) -> list[str]:
-    metrics = [
-        "energy_thrust_squared_kN2s",
-        "energy_thrust_impulse_Ns",
-        "energy_propulsion_J",
-        "entry_time",
-        "crossings",
-        "first_entry_time",
-        "exits_after_first_entry",
-        "peak_distance_after_first_entry_m",
-        "weak_positioning",
-        "weak_reasons",
-        "max_heading_error_deg_after_entry",
-        "heading_ok",
-        "max_distance_after_entry_m",
-        "rms_distance_after_entry_m",
-        "final_distance_m",
-        "d_init_m",
-        "success",
+def _metric_columns() -> list[str]:
+    """The metrics a case's row holds: every field of :class:`~orchestrator.metrics.Metrics`
+    but the per-jet dictionaries and the windows (those stay in the case's run.json), with
+    ``weak_reasons`` joined into one text, and ``success``."""
+    kept = [
+        f.name
+        for f in dataclasses.fields(Metrics)
+        if not str(f.type).startswith("dict") and f.name != "windows"
     ]
+    return [*kept, "success"]
+
+
+def _columns(sweep: Sweep) -> list[str]:
+    metrics = _metric_columns()
     return [
         "case_id",
         "variant",
