@@ -163,15 +163,16 @@ def _check_overrides(
     return problems
 
 
-def check_cases(sweep: Sweep) -> None:
-    """Put the sweep's cases through the scenario loader before anything runs: every variant's
-    scenario with its ``set``, the sweep's ``--set`` and each grid key at a value of each type
-    its grid holds (cases differ only in such values and in the seed). Raises one
-    :class:`ScenarioError` listing every problem, each under its variant (needs the FMUs built:
-    the loader reads their model descriptions)."""
+def check_cases(sweep: Sweep, cases: list[Case] | None = None) -> None:
+    """Put the sweep's cases (or those of ``cases``) through the scenario loader before anything
+    runs: every variant's scenario with its ``set``, the sweep's ``--set`` and each grid key at a
+    value of each type its grid holds (cases differ only in such values and in the seed). Raises
+    one :class:`ScenarioError` listing every problem, each under its variant (needs the FMUs
+    built: the loader reads their model descriptions)."""
+    chosen = list(sweep.cases) if cases is None else cases
     problems: list[tuple[str, str]] = []
     grid: dict[str, list[Any]] = {}
-    for case in sweep.cases:
+    for case in chosen:
         for key, value in case.grid.items():
             values = grid.setdefault(key, [])
             if all(type(v) is not type(value) for v in values):
@@ -179,7 +180,7 @@ def check_cases(sweep: Sweep) -> None:
     shapes = [{k: v[0] for k, v in grid.items()}]
     shapes += [{**shapes[0], k: v} for k, vs in grid.items() for v in vs[1:]]
     seen: set[str] = set()
-    for case in sweep.cases:
+    for case in chosen:
         if case.variant in seen:
             continue
         seen.add(case.variant)
@@ -422,12 +423,12 @@ def run_sweep(
     (their old rows are dropped first), for failures that were the machine's, not the case's.
     """
     out = Path(out)
-    check_cases(sweep)  # a typo fails here, once, not in every case after the cluster started
-    out.mkdir(parents=True, exist_ok=True)
     table = out / "cases.csv"
     if retry_failed and table.is_file():
         _drop_failed(table)
     todo = [c for c in sweep.cases if c.case_id not in _done(table)]
+    check_cases(sweep, todo)  # a typo fails here, once, not in every case after the cluster started
+    out.mkdir(parents=True, exist_ok=True)
     columns = _header(table, _columns(sweep))
     bar = tqdm(total=len(todo), unit="case", desc=sweep.name, disable=not progress or None)
     failed = 0
