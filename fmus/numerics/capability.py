@@ -37,7 +37,6 @@ from .plant import (
     REFERENCE_WAVE_HEIGHT,
     PlantModel,
     PlantParams,
-    mean_environment_load,
     mean_environment_parts,
 )
 
@@ -66,21 +65,15 @@ def available_jets(case: str) -> NDArray[np.bool_]:
 def environment_load(params: PlantParams, wind_speed: float, from_direction: float) -> NDArray:
     """τ_env [N, N, N·m] of the sea that ``wind_speed`` [m/s] sets from ``from_direction`` [rad]
     (gusts aside), on the platform at rest at heading 0 (``params``' other settings kept)."""
-    sea = params.replace(
-        **{
-            "sea_state.enabled": True,
-            "sea_state.wind_speed": wind_speed,
-            "sea_state.from_direction": from_direction,
-        }
-    )
-    return mean_environment_load(PlantModel.from_params(sea))
+    return _load_of_speed(params, from_direction)(wind_speed)
 
 
 def _load_of_speed(
     params: PlantParams, from_direction: float
 ) -> Callable[[float], NDArray[np.float64]]:
     """U ↦ τ_env(U) from one direction: U²·(the wind's per (m/s)²) + the drift's, scaled with
-    H(U)², + the current's (the parts computed once, the sum as :func:`environment_load`)."""
+    H(U)², + the current's (the parts computed once: the sum of
+    :func:`~.plant.mean_environment_load` for each U without a model per U)."""
     sea = params.replace(**{"sea_state.enabled": True, "sea_state.from_direction": from_direction})
     wind, drift, current = mean_environment_parts(PlantModel.from_params(sea))
     drift_mean = params.waves.drift_mean  # at the reference wave height

@@ -474,12 +474,10 @@ def mean_environment_load(model: PlantModel, psi: float = 0.0) -> NDArray[np.flo
     """The mean environmental load on the platform at rest at heading ψ [N, N, N·m], {B}: the
     wind at its mean speed (no gust), the mean wave drift, and the drag of the mean current on
     the columns at zero platform velocity — what the jets must balance on average (the static
-    DP capability's load)."""
+    DP capability's load). The sum of :func:`mean_environment_parts`."""
     p = model.params
-    wx, wy, wn = _wind_and_drift(model, p.wind.speed, p.waves.drift_mean, psi, 0.0, 0.0)
-    u_c, v_c = _current_body(model, p.current.speed, psi)
-    cx, cy, cn = drag_load(p.drag, model.position_rows, 0.0, 0.0, 0.0, u_c, v_c)
-    return np.array([wx + cx, wy + cy, wn + cn])
+    wind, drift, current = mean_environment_parts(model, psi)
+    return p.wind.speed**2 * wind + p.waves.drift_mean * drift + current
 
 
 def _derivative(
