@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,6 +23,20 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     dest = tmp_path_factory.mktemp("fmus")
     build_all(dest)
     return dest
+
+
+def run_cli(fmu_dir: Path, *args: str, timeout: float = 600.0) -> subprocess.CompletedProcess[str]:
+    """``vereniki-cosim ARGS`` in a fresh interpreter, from the repository, on the FMUs of
+    ``fmu_dir`` (``VERENIKI_FMU_DIR``); its output captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "orchestrator", *args],
+        cwd=ROOT,
+        env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
 
 
 def run_fmus(

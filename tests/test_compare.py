@@ -5,16 +5,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from orchestrator import cli
 
-from .conftest import ROOT
+from .conftest import run_cli
 
 FIGURES = (
     "fig4_disturbances.png",
@@ -48,15 +45,7 @@ def test_every_comparison_controller_is_a_builtin_scenario() -> None:
 @pytest.mark.fmu
 def test_compare_writes_every_file(fmu_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "compare"
-    proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", "-q", "compare", "--out", str(out)],
-        cwd=ROOT,
-        env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = run_cli(fmu_dir, "-q", "compare", "--out", str(out))
     assert proc.returncode == 0, proc.stderr[-4000:]
     runs = [name for _, *names in cli.PAPER_CASES for name in names]
     runs += [name for _, name in cli.COMPARISON_CONTROLLERS]

@@ -25,7 +25,7 @@ from orchestrator.export import validate_osp_system, validate_ssd
 from orchestrator.scenario import load_scenario
 from orchestrator.system import SystemError, read_osp_system
 
-from .conftest import ROOT
+from .conftest import ROOT, run_cli
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 INTEROP = Path(__file__).resolve().parent / "interop"
@@ -48,15 +48,7 @@ def _env(fmu_dir: Path) -> dict[str, str]:
 
 
 def _export(scenario: str, fmu_dir: Path, out: Path) -> Path:
-    proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", "-q", "export", scenario, str(out)],
-        cwd=ROOT,
-        env=_env(fmu_dir),
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+    proc = run_cli(fmu_dir, "-q", "export", scenario, str(out), timeout=300)
     assert proc.returncode == 0, proc.stderr
     return out
 

@@ -5,7 +5,6 @@ its constraint set respected in whole co-simulations (saturated, and after a jet
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 import zipfile
@@ -30,7 +29,7 @@ from fmus.numerics.kinematics import rotation
 from fmus.numerics.parameters import from_flat
 from fmus.numerics.platform import D_AG, D_DC, D_DG, THRUST_MAX
 
-from .conftest import ROOT, run_fmus
+from .conftest import ROOT, run_cli, run_fmus
 from .test_controller_fmu import (
     H,
     bad_runs,
@@ -350,15 +349,7 @@ def _cosimulate(fmu_dir: Path, out: Path, *settings: str) -> pd.DataFrame:
     args = ["-q", "run", "paper-mpc", "--no-plots", "--out", str(out)]
     for setting in settings:
         args += ["--set", setting]
-    proc = subprocess.run(
-        [sys.executable, "-m", "orchestrator", *args],
-        cwd=ROOT,
-        env={**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)},
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
+    proc = run_cli(fmu_dir, *args)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return pd.read_csv(out / "signals.csv")
 
