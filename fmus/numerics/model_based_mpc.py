@@ -215,7 +215,8 @@ def control_step(
         s, h = mpc_state(
             model, e, inputs.tau_c.tolist(), reference, inputs.reference_velocity.tolist()
         )
-        available = np.array(getattr(inputs, "jet_ok", (True, True, True)), dtype=bool)
+        jet_ok = inputs.jet_ok if isinstance(inputs, MpcInputs) else (True, True, True)
+        available = np.array(jet_ok, dtype=bool)
         try:
             solution = model.solver.solve(s, np.array(state.accel), e[2], h, available)
         except InputError:  # the QP's vectors overflow: name the input to blame, as the guard
