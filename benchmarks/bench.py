@@ -8,7 +8,7 @@ in a fresh interpreter (pythonfmu serves every FMU of a process from one interpr
 engines must not share one), ``--repeat`` runs of:
 
 - ``fmpy GS`` / ``fmpy GS, all recorded`` / ``fmpy Jacobi``: the suite's master
-  (``orchestrator.master.Execution``) in Gauss–Seidel, the same recording every output of
+  (``orchestrator.engine.master.Execution``) in Gauss–Seidel, the same recording every output of
   every FMU at every step to CSV, and in Jacobi;
 - ``libcosim``: OSP's libcosim through libcosimpy, from the exported OspSystemStructure.xml;
 - ``ecos``: ecos through ecospy, from the exported .ssp (its first ParameterSet applied);
@@ -59,10 +59,10 @@ NS_PER_S = 1_000_000_000
 
 
 def _fmpy(scenario_name: str, duration: float, algorithm: str, record: bool) -> tuple[float, float]:
-    from orchestrator.master import Execution  # noqa: PLC0415
-    from orchestrator.recording import Recorder  # noqa: PLC0415
-    from orchestrator.run import start_values  # noqa: PLC0415
-    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.engine.master import Execution  # noqa: PLC0415
+    from orchestrator.engine.recording import Recorder  # noqa: PLC0415
+    from orchestrator.engine.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.study.run import start_values  # noqa: PLC0415
 
     scenario = load_scenario(scenario_name, overrides={"duration": duration})
     execution = Execution(
@@ -100,9 +100,9 @@ def _fmpy(scenario_name: str, duration: float, algorithm: str, record: bool) -> 
 def _mpc_solves(duration: float) -> dict[str, Any]:
     """paper-mpc on the fmpy master (Gauss–Seidel): its wall time, and the solve time and
     iterations of every QP solve (read each step; a solve is a step whose values changed)."""
-    from orchestrator.master import Execution  # noqa: PLC0415
-    from orchestrator.run import start_values  # noqa: PLC0415
-    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.engine.master import Execution  # noqa: PLC0415
+    from orchestrator.engine.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.study.run import start_values  # noqa: PLC0415
 
     scenario = load_scenario("paper-mpc", overrides={"duration": duration})
     execution = Execution(
@@ -174,8 +174,8 @@ def _ecos(export: Path, duration: float, step: float) -> tuple[float, float]:
 
 def _floor(scenario_name: str, duration: float) -> tuple[float, float]:
     from fmus.numerics.closed_loop import simulate_values  # noqa: PLC0415
-    from orchestrator.run import start_values  # noqa: PLC0415
-    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.engine.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.study.run import start_values  # noqa: PLC0415
 
     scenario = load_scenario(scenario_name, overrides={"duration": duration})
     values = start_values(scenario)
@@ -198,8 +198,8 @@ def _parts(scenario_name: str, duration: float) -> dict[str, float]:
     import importlib  # noqa: PLC0415
 
     from fmus.numerics import closed_loop  # noqa: PLC0415
-    from orchestrator.run import start_values  # noqa: PLC0415
-    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.engine.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.study.run import start_values  # noqa: PLC0415
 
     spent: dict[str, float] = {}
 
@@ -272,8 +272,8 @@ def _time(engine: str, scenario: str, duration: float, export: Path, step: float
 
 
 def _export(scenario: str, duration: float, dest: Path) -> float:
-    from orchestrator.export import export_scenario  # noqa: PLC0415
-    from orchestrator.scenario import load_scenario  # noqa: PLC0415
+    from orchestrator.engine.export import export_scenario  # noqa: PLC0415
+    from orchestrator.engine.scenario import load_scenario  # noqa: PLC0415
 
     loaded = load_scenario(scenario, overrides={"duration": duration})
     export_scenario(loaded, dest)
@@ -454,7 +454,7 @@ def _cpu_set(text: str) -> set[int]:
 
 def _unloadable(scenarios: list[str]) -> str | None:
     """The first scenario that cannot run (unknown, FMUs not built, ...): its whole error."""
-    from orchestrator.scenario import ScenarioError, load_scenario  # noqa: PLC0415
+    from orchestrator.engine.scenario import ScenarioError, load_scenario  # noqa: PLC0415
 
     for name in dict.fromkeys(scenarios):
         try:

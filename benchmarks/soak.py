@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.scenario import builtin_scenarios
+from orchestrator.engine.scenario import builtin_scenarios
 
 COLUMNS = [
     "time",

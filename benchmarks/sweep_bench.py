@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator.sweep import load_sweep, run_sweep
+from orchestrator.study.sweep import load_sweep, run_sweep
 
 
 def main() -> None:

@@ -299,8 +299,8 @@ def check_default_system(fmu_dir: Path) -> int:
     """Load the shipped OspSystemStructure.xml against the FMUs just built: every connection
     resolves, and every group connection pairs groups of one type, unit and axis (what libcosim
     does not check)."""
-    from orchestrator.scenario import DEFAULT_SYSTEM  # noqa: PLC0415 - the build's last check
-    from orchestrator.system import SystemError, read_osp_system  # noqa: PLC0415
+    from orchestrator.engine.scenario import DEFAULT_SYSTEM  # noqa: PLC0415 - the build's last check
+    from orchestrator.engine.system import SystemError, read_osp_system  # noqa: PLC0415
 
     try:
         system = read_osp_system(DEFAULT_SYSTEM, (Path(fmu_dir),))

@@ -18,12 +18,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .export import export_scenario
-from .report import TableOneRow, format_table_one_extended, write_table_one
-from .run import RunError, run_scenario
-from .scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
-from .studies import STUDIES
-from .sweep import load_sweep, run_sweep
+from .engine.export import export_scenario
+from .engine.scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
+from .study.report import TableOneRow, format_table_one_extended, write_table_one
+from .study.run import RunError, run_scenario
+from .study.studies import STUDIES
+from .study.sweep import load_sweep, run_sweep
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -222,7 +222,7 @@ def _comparison_controllers() -> tuple[list[tuple[str, Scenario]], list[str]]:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .figures import write_paper_figures  # noqa: PLC0415 - matplotlib only when plotting
+    from .study.figures import write_paper_figures  # noqa: PLC0415 - matplotlib only when plotting
 
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"compare-{stamp}"

@@ -14,8 +14,8 @@ import json
 import sys
 from pathlib import Path
 
-from orchestrator.master import Event, Execution, SimulationError
-from orchestrator.system import read_osp_system
+from orchestrator.engine.master import Event, Execution, SimulationError
+from orchestrator.engine.system import read_osp_system
 
 
 def main(config_path: str, out_path: str) -> None:

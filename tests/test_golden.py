@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from fmus.numerics.closed_loop import simulate_values
-from orchestrator.run import start_values
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.scenario import load_scenario
+from orchestrator.study.run import start_values
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "closed_loop_golden.json").read_text())
 
 
 @pytest.fixture(autouse=True)
 def _built(fmu_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
 
 
 @pytest.mark.fmu

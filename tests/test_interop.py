@@ -21,9 +21,9 @@ import pandas as pd
 import pytest
 from lxml import etree
 
-from orchestrator.export import validate_osp_system, validate_ssd
-from orchestrator.scenario import load_scenario
-from orchestrator.system import SystemError, read_osp_system
+from orchestrator.engine.export import validate_osp_system, validate_ssd
+from orchestrator.engine.scenario import load_scenario
+from orchestrator.engine.system import SystemError, read_osp_system
 
 from .conftest import ROOT, run_cli
 

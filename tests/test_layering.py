@@ -8,7 +8,9 @@
 - the wrappers (``fmus/plant``, ``fmus/controller``, ``fmus/allocator``) and ``fmus/fmi`` never
   reach the orchestrator, the catalogue or the build;
 - the orchestrator never imports ``fmus``: it knows the FMUs through their model descriptions
-  and the system file only.
+  and the system file only;
+- within the orchestrator, the engine (``orchestrator/engine``) never imports the study layer
+  (``orchestrator/study``) or the CLI; the study layer never imports the CLI.
 """
 
 from __future__ import annotations
@@ -87,8 +89,24 @@ def test_the_orchestrator_never_imports_the_fmus_package() -> None:
     assert _violations(_files("orchestrator"), allowed) == []
 
 
+def test_the_engine_never_reaches_the_study_layer() -> None:
+    def allowed(path: Path, module: str, top: bool) -> bool:
+        return not module.startswith(("orchestrator.study", "orchestrator.cli"))
+
+    assert _violations(_files("orchestrator/engine"), allowed) == []
+
+
+def test_the_study_layer_never_reaches_the_cli() -> None:
+    def allowed(path: Path, module: str, top: bool) -> bool:
+        return not module.startswith("orchestrator.cli")
+
+    assert _violations(_files("orchestrator/study"), allowed) == []
+
+
 def test_the_walk_sees_relative_imports() -> None:
     """The rules can fail: the walk resolves ``from ..interfaces import X`` in a numerics module."""
     modules = {m for m, _, _ in _imports(ROOT / "fmus" / "numerics" / "dp_control.py")}
     assert "fmus.interfaces" in modules
     assert "fmus.numerics.observer" in modules
+    modules = {m for m, _, _ in _imports(ROOT / "orchestrator" / "study" / "run.py")}
+    assert "orchestrator.engine.master" in modules

@@ -1,4 +1,4 @@
-"""The run metrics (``orchestrator.metrics``) on synthetic runs with known answers."""
+"""The run metrics (``orchestrator.study.metrics``) on synthetic runs with known answers."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from orchestrator.cli import _print_metrics
-from orchestrator.metrics import (
+from orchestrator.study.metrics import (
     REASON_LEFT,
     REASON_NO_ENTRY,
     REASON_OSCILLATION,
@@ -27,7 +27,7 @@ from orchestrator.metrics import (
     entry_index,
     first_entry_index,
 )
-from orchestrator.report import write_report
+from orchestrator.study.report import write_report
 
 DT = 0.05
 

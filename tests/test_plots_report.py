@@ -1,4 +1,4 @@
-"""The run figures (``orchestrator.plots``) and the report (``orchestrator.report``)."""
+"""The run figures (``orchestrator.study.plots``) and the report (``orchestrator.study.report``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.figures import (
+from orchestrator.study.figures import (
     SEA_COLUMNS,
     plot_disturbances,
     plot_thrusts_side_by_side,
@@ -21,21 +21,21 @@ from orchestrator.figures import (
     same_sea,
     write_paper_figures,
 )
-from orchestrator.metrics import (
+from orchestrator.study.metrics import (
     REASON_NO_ENTRY,
     REASON_OSCILLATION,
     Metrics,
     MissingColumnsError,
     compute_metrics,
 )
-from orchestrator.plots import (
+from orchestrator.study.plots import (
     plot_all,
     plot_environment,
     plot_heading,
     plot_thrusts,
     plot_track,
 )
-from orchestrator.report import (
+from orchestrator.study.report import (
     TableOneRow,
     format_table_one,
     format_table_one_extended,
@@ -114,7 +114,7 @@ def test_plot_all_skips_figures_whose_columns_are_absent(
     fewer = run.drop(
         columns=[c for c in run.columns if c.startswith(("plant.tau_env.", "plant.jet_thrust."))]
     )
-    with caplog.at_level(logging.WARNING, logger="orchestrator.plots"):
+    with caplog.at_level(logging.WARNING, logger="orchestrator.study.plots"):
         paths = plot_all(fewer, tmp_path)
     assert [p.name for p in paths] == ["track.png", "heading.png"]
     assert not (tmp_path / "environment.png").exists()
@@ -294,7 +294,7 @@ def test_write_paper_figures_writes_fig4_to_fig8(without_tul, run, tmp_path):
 def test_write_paper_figures_skips_a_figure_without_its_columns(without_tul, run, tmp_path, caplog):
     no_sea = without_tul.drop(columns=list(SEA_COLUMNS))
     runs = {"a": no_sea, "a-tul": run}
-    with caplog.at_level(logging.WARNING, logger="orchestrator.figures"):
+    with caplog.at_level(logging.WARNING, logger="orchestrator.study.figures"):
         paths = write_paper_figures(runs, tmp_path, (("A", "a", "a-tul"),))
     assert [p.name for p in paths] == ["fig5_thrusts_case_a.png", "fig6_track_case_a.png"]
     assert "fig4_disturbances.png" in caplog.text

@@ -23,7 +23,7 @@ import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from orchestrator.scenario import ScenarioError, _validate, load_scenario
+from orchestrator.engine.scenario import ScenarioError, _validate, load_scenario
 
 from .conftest import ROOT
 
@@ -408,7 +408,7 @@ def test_random_malformed_scenarios_give_only_validation_errors(
     fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: dict[str, Any],
     raw: str | bytes | None,
 ) -> None:  # fmt: skip
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
     path = tmp_path / "random.toml"
     if raw is None:
         path.write_text(_dump(data))
@@ -447,7 +447,7 @@ BASE["record"] = {"interval": 0.1, "variables": {"plant": ["pose.*"]}}
 def test_a_real_scenario_with_any_value_replaced_gives_only_validation_errors(
     fmu_dir: Path, monkeypatch: pytest.MonkeyPatch, where: tuple[Any, ...], value: Any
 ) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
     data = copy.deepcopy(BASE)
     node = data
     for key in where[:-1]:

@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.run import _read_columns
-from orchestrator.scenario import ScenarioError, builtin_scenarios, load_scenario
+from orchestrator.engine.scenario import ScenarioError, builtin_scenarios, load_scenario
+from orchestrator.study.run import _read_columns
 
 from .conftest import ROOT
 
@@ -42,7 +42,7 @@ variant = 2
 
 @pytest.fixture(autouse=True)
 def _built(fmu_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -138,7 +138,7 @@ def test_all_problems_come_in_one_error(tmp_path: Path) -> None:
 
 
 def test_missing_fmu_gives_the_build_hint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", tmp_path / "nothing")
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", tmp_path / "nothing")
     with pytest.raises(ScenarioError) as info:
         load_scenario(_write(tmp_path, GOOD))
     assert "run `python build_fmus.py`" in str(info.value)

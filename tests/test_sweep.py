@@ -13,9 +13,9 @@ import pandas as pd
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.master import UNPACK_DIR_ENV, _unzipped
-from orchestrator.scenario import ScenarioError
-from orchestrator.sweep import (
+from orchestrator.engine.master import UNPACK_DIR_ENV, _unzipped
+from orchestrator.engine.scenario import ScenarioError
+from orchestrator.study.sweep import (
     Case,
     Sweep,
     builtin_sweeps,
@@ -255,7 +255,7 @@ def test_the_directions_sweep() -> None:
 def test_set_applies_to_every_case_and_changes_the_ids(
     fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
     path = tmp_path / "small.toml"
     path.write_text(SWEEP)
     plain = load_sweep(path)
@@ -274,7 +274,7 @@ def test_set_applies_to_every_case_and_changes_the_ids(
 def test_a_bad_set_is_one_error_and_exit_2(
     fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
     path = tmp_path / "small.toml"
     path.write_text(SWEEP)
     out = tmp_path / "out"
@@ -355,7 +355,7 @@ def test_every_case_goes_through_the_scenario_loader_before_anything_runs(
 ) -> None:
     """A misspelt variable in a variant's set and in a grid key, and a scenario that does not
     exist: one message naming each under its variant, exit 2, and no case run."""
-    monkeypatch.setattr("orchestrator.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
     path = tmp_path / "typos.toml"
     path.write_text(TYPOS)
     out = tmp_path / "out"

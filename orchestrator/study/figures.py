@@ -9,9 +9,9 @@
 - :func:`write_paper_figures`: all of them into a folder, from the ``compare`` command's runs.
 
 Each figure function takes recorded DataFrames (``time`` plus ``<instance>.<variable>``
-columns, as :mod:`orchestrator.plots`) and a path and returns the path; it names the columns it
-needs and does not find in a :class:`~orchestrator.metrics.MissingColumnsError`. The axes'
-content is :mod:`orchestrator.plots`' own (the same track, the same thrust panels as a run's
+columns, as :mod:`.plots`) and a path and returns the path; it names the columns it
+needs and does not find in a :class:`~orchestrator.study.metrics.MissingColumnsError`. The axes'
+content is :mod:`.plots`' own (the same track, the same thrust panels as a run's
 figures); headless like it (a :class:`~matplotlib.figure.Figure` on the Agg canvas).
 
 Directions are the plant's: the direction the wind, the current and the waves go *toward*, in
@@ -167,7 +167,7 @@ def _caption(
 ) -> str:
     """A panel's column title: the run's label, then its ∫ΣJ², entry time and verdict.
 
-    From :func:`~orchestrator.metrics.compute_metrics` (the same figures as Table I), when the
+    From :func:`~orchestrator.study.metrics.compute_metrics` (the same figures as Table I), when the
     run recorded what they need; else the label alone.
     """
     try:
@@ -210,7 +210,7 @@ def plot_thrusts_side_by_side(
     """Fig. 5/6: each jet's thrust [kN], one row per jet, without TUL left and with TUL right.
 
     Both columns share the time and the thrust axis (−5 % … 112 % of J_max); each panel is a
-    run's :func:`~orchestrator.plots.plot_thrusts` axes: J_max dotted, the TUL limit
+    run's :func:`~orchestrator.study.plots.plot_thrusts` axes: J_max dotted, the TUL limit
     (``allocator.tul.limit``) thin black where it is below J_max, the command thin and light. The
     column titles carry the run's ∫ΣJ² and entry time (``target``, ``radius``) when recorded.
     Needs ``time`` and the three ``plant.jet_thrust.<i>`` in both runs.
@@ -284,7 +284,7 @@ def plot_tracks_side_by_side(
 ) -> Path:
     """Fig. 7/8: the two runs' x–y tracks (true position), without TUL left, with TUL right.
 
-    Each panel is a run's :func:`~orchestrator.plots.plot_track` axes (target circle, start,
+    Each panel is a run's :func:`~orchestrator.study.plots.plot_track` axes (target circle, start,
     end, time labels, measured positions when recorded and ``show_measured``); both have the
     same limits and equal scales. Needs ``plant.pose.x`` and ``plant.pose.y`` in both runs.
     """

@@ -2,10 +2,10 @@
 
 One function per figure, each ``(df, path, **options) -> Path``; :func:`plot_all` writes the
 four into a folder. The paper's side-by-side layouts of several runs (Fig. 4–8 as the paper
-prints them, ``compare``) are :mod:`orchestrator.figures`, built from this module's axes-level
+prints them, ``compare``) are :mod:`orchestrator.study.figures`, built from this module's axes-level
 pieces (``_draw_track``, ``_draw_thrust``). ``df`` is a recorded run (``time`` plus
-``<instance>.<variable>`` columns, see :mod:`orchestrator.metrics`). Each function names the
-columns it needs in a :class:`~orchestrator.metrics.MissingColumnsError` (a ValueError) and
+``<instance>.<variable>`` columns, see :mod:`orchestrator.study.metrics`). Each function names the
+columns it needs in a :class:`~orchestrator.study.metrics.MissingColumnsError` (a ValueError) and
 draws its optional ones only when recorded.
 
 Headless and free of global state: figures are :class:`matplotlib.figure.Figure` objects
@@ -333,7 +333,7 @@ def plot_heading(
     Needs ``time``, ``plant.pose.x``, ``plant.pose.y``, ``plant.pose.psi``; shades the spans
     where ``plant.gnss_ok`` is false when recorded. ψ is drawn as ψ_R + wrap(ψ − ψ_R), so it is
     continuous around the reference even across ±180°. The entry time t_in (as in
-    :mod:`orchestrator.metrics`) is marked on both axes.
+    :mod:`orchestrator.study.metrics`) is marked on both axes.
     """
     require_columns(
         df, (TIME_COLUMN, "plant.pose.x", "plant.pose.y", "plant.pose.psi"), "plot_heading"

@@ -35,10 +35,11 @@ __all__ = [
     "ScenarioError",
     "builtin_scenarios",
     "load_scenario",
+    "start_values",
 ]
 
 log = logging.getLogger(__name__)
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parent.parent  # the orchestrator package: its data folders
 BUILTIN_DIR = HERE / "scenarios"
 DEFAULT_SYSTEM = HERE / "systems" / "OspSystemStructure.xml"
 DEFAULT_FMU_DIR = Path(os.environ.get("VERENIKI_FMU_DIR", HERE.parent / "build" / "fmus"))
@@ -441,3 +442,30 @@ def _windows(
             end = duration
         windows.append((str(name), float(start), float(end)))
     return tuple(windows)
+
+
+def _has(scenario: Scenario, instance: str, variable: str) -> bool:
+    try:
+        sim = scenario.system.simulator(instance)
+    except KeyError:
+        return False
+    return any(v.name == variable for v in sim.model.modelVariables)
+
+
+def start_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """Start values per instance: the suite's conventions first, the scenario's values on top."""
+    values: dict[str, dict[str, Any]] = {}
+
+    def put(inst: str, var: str, value: Any) -> None:
+        if _has(scenario, inst, var):
+            values.setdefault(inst, {})[var] = value
+
+    if scenario.seed is not None:
+        put("plant", "seed", scenario.seed)
+    for inst in ("controller", "allocator"):
+        for axis, value in zip(("x", "y", "psi"), scenario.target, strict=True):
+            put(inst, f"reference.{axis}", value)
+    put("allocator", "tul.radius", scenario.radius)
+    for inst, params in scenario.parameters.items():
+        values.setdefault(inst, {}).update(params)
+    return values

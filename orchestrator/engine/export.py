@@ -28,13 +28,12 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from lxml import etree
 
-from .run import start_values
-from .scenario import Scenario
+from .scenario import Scenario, start_values
 from .system import OSP_NS, System
 
 __all__ = ["ExportError", "export_scenario", "validate_osp_system", "validate_ssd"]
 
-_SCHEMAS = Path(__file__).resolve().parent.parent / "fmus" / "fmi" / "schemas" / "osp"
+_SCHEMAS = Path(__file__).resolve().parents[2] / "fmus" / "fmi" / "schemas" / "osp"
 _SSD, _SSC = (
     "http://ssp-standard.org/SSP1/SystemStructureDescription",
     ("http://ssp-standard.org/SSP1/SystemStructureCommon"),

@@ -6,9 +6,9 @@ the FMUs' GUIDs and generation tools, the seed, the status — ``running``, ``co
 ``report.md``. If an FMU fails, what was recorded up to that time is on disk and ``run.json``
 says failed with the error.
 
-The suite's conventions live here, not in the master: the scenario's ``seed`` is the plant's
-``seed``, and its ``target`` is the ``reference`` inputs of the controller and the allocator
-(and the allocator's ``tul.radius``), wherever those variables exist.
+The scenario's start values (its ``seed`` as the plant's ``seed``, its ``target`` as the
+``reference`` inputs of the controller and the allocator and the allocator's ``tul.radius``)
+come from :func:`orchestrator.engine.scenario.start_values`, the same for a run and an export.
 """
 
 from __future__ import annotations
@@ -26,14 +26,14 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from .master import Execution, Interrupted, SimulationError
+from ..engine.master import Execution, Interrupted, SimulationError
+from ..engine.recording import Recorder
+from ..engine.scenario import Scenario, load_scenario, start_values
 from .metrics import Metrics, compute_metrics
 from .metrics import columns_read as metrics_columns
-from .recording import Recorder
 from .report import write_report
-from .scenario import Scenario, load_scenario
 
-__all__ = ["RunError", "RunInterrupted", "RunResult", "run_scenario", "start_values"]
+__all__ = ["RunError", "RunInterrupted", "RunResult", "run_scenario"]
 
 log = logging.getLogger(__name__)
 _THRUST_MAX_DEFAULT = 20_000.0
@@ -72,33 +72,6 @@ class RunResult:
     def signals(self) -> pd.DataFrame:
         """Every recorded signal: ``time`` and one ``<instance>.<variable>`` column each."""
         return pd.read_csv(self.run_dir / "signals.csv")
-
-
-def _has(scenario: Scenario, instance: str, variable: str) -> bool:
-    try:
-        sim = scenario.system.simulator(instance)
-    except KeyError:
-        return False
-    return any(v.name == variable for v in sim.model.modelVariables)
-
-
-def start_values(scenario: Scenario) -> dict[str, dict[str, Any]]:
-    """Start values per instance: the suite's conventions first, the scenario's values on top."""
-    values: dict[str, dict[str, Any]] = {}
-
-    def put(inst: str, var: str, value: Any) -> None:
-        if _has(scenario, inst, var):
-            values.setdefault(inst, {})[var] = value
-
-    if scenario.seed is not None:
-        put("plant", "seed", scenario.seed)
-    for inst in ("controller", "allocator"):
-        for axis, value in zip(("x", "y", "psi"), scenario.target, strict=True):
-            put(inst, f"reference.{axis}", value)
-    put("allocator", "tul.radius", scenario.radius)
-    for inst, params in scenario.parameters.items():
-        values.setdefault(inst, {}).update(params)
-    return values
 
 
 def _start(scenario: Scenario, inst: str, var: str, default: float) -> float:

@@ -290,7 +290,7 @@ class Slave:
 
 
 class Execution:
-    """A fixed-step run of a :class:`~orchestrator.system.System`.
+    """A fixed-step run of a :class:`~orchestrator.engine.system.System`.
 
     Parameters
     ----------

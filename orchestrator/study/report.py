@@ -69,7 +69,7 @@ class TableOneRow:
     entry_no_tul, entry_tul
         Each run's entry time t_in [s] (None: no permanent entry, or unknown).
     reasons_no_tul, reasons_tul
-        Each run's weak-positioning reasons (:attr:`~orchestrator.metrics.Metrics.weak_reasons`).
+        Each run's weak-positioning reasons (:attr:`~.metrics.Metrics.weak_reasons`).
     scenarios
         The runs' scenario names: (without TUL, with TUL), or (the one run,) without a variant.
     has_tul
@@ -380,7 +380,7 @@ def write_report(
         The run's conditions (scenario, seed, duration, step, algorithm, …): every key is
         printed, in the given order.
     metrics
-        The run's :class:`~orchestrator.metrics.Metrics`.
+        The run's :class:`~orchestrator.study.metrics.Metrics`.
     plots
         Figure files, linked relative to ``run_dir`` (so the folder can be moved).
     """

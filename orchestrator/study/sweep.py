@@ -48,9 +48,9 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from .master import UNPACK_DIR_ENV
+from ..engine.master import UNPACK_DIR_ENV
+from ..engine.scenario import ScenarioError, load_scenario
 from .metrics import Metrics
-from .scenario import ScenarioError, load_scenario
 from .studies import (  # the analyses of the built-in studies (re-exported: their old home)
     DIRECTION_KEY,
     STUDIES,
@@ -81,7 +81,7 @@ __all__ = [
     "table_two",
 ]
 
-BUILTIN_DIR = Path(__file__).resolve().parent / "sweeps"
+BUILTIN_DIR = Path(__file__).resolve().parent.parent / "sweeps"
 logger = logging.getLogger(__name__)
 _TOP = {"title", "seeds", "variants", "grid", "duration", "study"}
 _VARIANT = {"name", "scenario", "set"}
@@ -114,7 +114,7 @@ class Sweep:
     overrides: dict[str, Any] = field(default_factory=dict)
     """The values applied to every case (``sweep --set``), over each variant's ``set``."""
     study: str | None = None
-    """The registered study (:data:`~orchestrator.studies.STUDIES`) whose analysis the sweep's
+    """The registered study (:data:`~orchestrator.study.studies.STUDIES`) whose analysis the sweep's
     rows are for: the file's ``study`` key."""
 
 
@@ -378,7 +378,7 @@ def _append(path: Path, row: dict[str, Any], columns: list[str]) -> None:
 
 
 def _metric_columns() -> list[str]:
-    """The metrics a case's row holds: every field of :class:`~orchestrator.metrics.Metrics`
+    """The metrics a case's row holds: every field of :class:`~orchestrator.study.metrics.Metrics`
     but the per-jet dictionaries and the windows (those stay in the case's run.json), with
     ``weak_reasons`` joined into one text, and ``success``."""
     kept = [
