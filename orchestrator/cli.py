@@ -274,6 +274,73 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seeds(text: str) -> tuple[int, ...]:
+    """``--seeds``: "1,2,3", "1-3" or a mix ("1-3,7")."""
+    seeds: list[int] = []
+    for part in (p.strip() for p in text.split(",")):
+        first, dash, last = part.partition("-")
+        try:
+            seeds += list(range(int(first), int(last) + 1)) if dash else [int(part)]
+        except ValueError:
+            raise ScenarioError(
+                "--seeds", [(text, "expected whole numbers: 1,2,3 or 1-3")]
+            ) from None
+    return tuple(dict.fromkeys(seeds))
+
+
+def _cmd_capability(args: argparse.Namespace) -> int:
+    from .study.capability import CapabilityOptions, run_capability  # noqa: PLC0415
+    from .study.capability_report import format_limits, summary_lines  # noqa: PLC0415
+
+    given = {
+        "controller": args.controller,
+        "directions": args.directions,
+        "failures": None if args.failures is None else tuple(
+            c.strip() for c in args.failures.split(",") if c.strip()
+        ),
+        "seeds": None if args.seeds is None else _seeds(args.seeds),
+        "settle": args.settle,
+        "window": args.window,
+        "resolution": args.resolution,
+        "radius": args.radius,
+        "static_only": args.static_only or None,
+        "overrides": _overrides(args.set or [], None) or None,
+    }  # fmt: skip
+    changes = {k: v for k, v in given.items() if v is not None}
+    if args.duration is not None:
+        problems = []
+        window = changes.get("window", 600.0 if args.full else CapabilityOptions.window)
+        if window > args.duration:
+            problems.append(
+                (
+                    "--window",
+                    f"{window:g} s is longer than the run (--duration {args.duration:g} s)",
+                )
+            )
+        if "settle" in changes and changes["settle"] + window != args.duration:
+            problems.append(("--duration", "give two of --settle, --window and --duration"))
+        if problems:
+            raise ScenarioError("capability", problems)
+        changes["settle"] = args.duration - window
+    options = CapabilityOptions.full(**changes) if args.full else CapabilityOptions(**changes)
+    out = args.out or Path("runs") / f"capability-{options.controller}"
+    result = run_capability(
+        options,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.quiet,
+        serial=args.serial,
+    )
+    if not args.quiet:
+        print(format_limits(result))
+        print("\n".join(summary_lines(result)))
+        print(f"wall time {result.wall_time_s:.0f} s; files written:")
+        for path in result.files:
+            print(f"  {path}")
+    return 0
+
+
 def _add_set(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--set",
@@ -344,6 +411,42 @@ def _parser() -> argparse.ArgumentParser:
         help="override a parameter in every case (repeatable; changes the case ids)",
     )
     p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser(
+        "capability",
+        parents=[common],
+        help="DP capability: the strongest sea held per direction, intact and after failures",
+        description="The DP capability analysis: per direction and failure case, the static "
+        "limit and the time-domain limit (bisection on the mean wind speed, each trial a run). "
+        "Default: the quick analysis (12 directions, intact and the worst single failure, "
+        "seed 1, 200 s to settle and a 300 s window); --full: 36 directions, every case, seeds "
+        "1-3, a 600 s window.",
+    )
+    p.add_argument(
+        "--controller",
+        help="backstepping (default: the tuned one of station-keeping), case-a, case-b, pid, mpc",
+    )
+    p.add_argument("--directions", type=int, help="directions around the compass (default 12)")
+    p.add_argument(
+        "--failures",
+        metavar="CASES",
+        help="comma-separated: intact, A, B, C (a jet lost), worst (default intact,worst)",
+    )
+    p.add_argument("--seeds", help="seeds of every trial: 1,2,3 or 1-3 (default 1)")
+    p.add_argument("--settle", type=float, help="[s] before the window (default 200)")
+    p.add_argument("--window", type=float, help="[s] the assessment window (default 300)")
+    p.add_argument(
+        "--duration", type=float, help="[s] of a trial: the settling is what the window leaves"
+    )
+    p.add_argument("--resolution", type=float, help="[m/s] of the bisection (default 0.25)")
+    p.add_argument("--radius", type=float, help="[m] the circle to stay in (default 5)")
+    p.add_argument("--static-only", action="store_true", help="the static analysis alone (seconds)")
+    p.add_argument("--full", action="store_true", help="the full analysis (its defaults above)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
+    p.add_argument("--serial", action="store_true", help="no Dask: one trial after another")
+    p.add_argument("--out", type=Path, help="folder (default runs/capability-<controller>)")
+    _add_set(p)
+    p.set_defaults(func=_cmd_capability)
     sub.add_parser(
         "bench", help="time every engine on the same FMUs (benchmarks/bench.py; see its --help)"
     )

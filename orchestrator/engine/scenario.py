@@ -29,20 +29,24 @@ else:  # pragma: no cover - Python 3.10
 
 __all__ = [
     "BUILTIN_DIR",
+    "BUILTIN_PREFIX",
     "DEFAULT_FMU_DIR",
     "DEFAULT_SYSTEM",
+    "FMU_DIR_ENV",
     "Scenario",
     "ScenarioError",
     "builtin_scenarios",
     "load_scenario",
     "start_values",
+    "system_file",
 ]
 
 log = logging.getLogger(__name__)
 HERE = Path(__file__).resolve().parent.parent  # the orchestrator package: its data folders
 BUILTIN_DIR = HERE / "scenarios"
 DEFAULT_SYSTEM = HERE / "systems" / "OspSystemStructure.xml"
-DEFAULT_FMU_DIR = Path(os.environ.get("VERENIKI_FMU_DIR", HERE.parent / "build" / "fmus"))
+FMU_DIR_ENV = "VERENIKI_FMU_DIR"
+DEFAULT_FMU_DIR = Path(os.environ.get(FMU_DIR_ENV, HERE.parent / "build" / "fmus"))
 """Where FMU sources not found beside the system file are looked for (``VERENIKI_FMU_DIR``)."""
 
 _TOP = {
@@ -168,6 +172,22 @@ def _check_value(
     return []
 
 
+BUILTIN_PREFIX = "builtin:"
+"""A scenario's ``system = "builtin:<file>"`` names a file of the built-in systems folder."""
+
+
+def system_file(key: str, base: Path) -> Path:
+    """The system file a scenario's ``system`` key names: ``default`` (the built-in
+    ``OspSystemStructure.xml``), ``builtin:<file>`` (a built-in system, wherever the package is
+    installed: what a scenario written for another machine uses), or a path relative to the
+    scenario file's folder ``base``."""
+    if key == "default":
+        return DEFAULT_SYSTEM
+    if key.startswith(BUILTIN_PREFIX):
+        return DEFAULT_SYSTEM.parent / key.removeprefix(BUILTIN_PREFIX)
+    return base / key
+
+
 def load_scenario(
     source: str | Path,
     fmu_dirs: tuple[Path, ...] = (DEFAULT_FMU_DIR,),
@@ -207,7 +227,7 @@ def load_scenario(
 _SHAPES: dict[str, tuple[type, str]] = {
     "title": (str, "a string"),
     "description": (str, "a string"),
-    "system": (str, 'a string (a path, or "default")'),
+    "system": (str, 'a string ("default", "builtin:<file>" or a path)'),
     "order": (list, "an array of instance names"),
     "target": (dict, "a table [target]"),
     "parameters": (dict, "a table [parameters.<instance>]"),
@@ -244,7 +264,7 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
     data, problems = _shapes(data)
     problems += _unknown(data, _TOP, "")
     system_key = data.get("system", "default")
-    system_path = DEFAULT_SYSTEM if system_key == "default" else (path.parent / system_key)
+    system_path = system_file(system_key, path.parent)
     try:
         system = read_system(system_path, (DEFAULT_FMU_DIR,))
     except SystemError as err:

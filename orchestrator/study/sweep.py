@@ -12,7 +12,10 @@ A sweep is a TOML file (built-ins in ``orchestrator/sweeps/``)::
     "controller.mass_error" = { start = -0.95, stop = 1.0, step = 0.05 }   # or a list
 
 Each case runs a full co-simulation, in a fresh interpreter started by a Dask worker process
-(:func:`run_case`), on the FMUs that worker unpacked once for all its cases; the rows (the
+(:func:`run_case`), on the FMUs that worker unpacked once for all its cases. The FMUs (and a
+user's scenario files) travel with the cases: one :class:`~orchestrator.study.shipping.Shipment`
+is sent to the cluster, and each worker writes it into a folder keyed by its content, so a
+worker on another machine needs only the package installed. The rows (the
 case's variant, grid values, seed, status, error, metrics) are appended to ``cases.csv`` as
 they finish, so an interrupted sweep keeps every finished case and a rerun skips them. A case
 that fails is a row with its error, never the end of the sweep. Without a scheduler address a
@@ -27,6 +30,7 @@ cases, never those another ``--set`` left in the same ``cases.csv``).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import dataclasses
 import hashlib
 import importlib.util
@@ -40,7 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,8 +53,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..engine.master import UNPACK_DIR_ENV
-from ..engine.scenario import ScenarioError, load_scenario
+from ..engine.scenario import FMU_DIR_ENV, ScenarioError, load_scenario
 from .metrics import Metrics
+from .shipping import Shipment, shipment_for, to_cluster, unpack
 from .studies import (  # the analyses of the built-in studies (re-exported: their old home)
     DIRECTION_KEY,
     STUDIES,
@@ -73,6 +78,7 @@ __all__ = [
     "SweepInterrupted",
     "builtin_sweeps",
     "check_cases",
+    "dask_client",
     "direction_table",
     "format_direction_table",
     "load_sweep",
@@ -101,6 +107,10 @@ class Case:
     overrides: dict[str, Any]
     grid: dict[str, Any]
     seed: int
+    text: str | None = None
+    """The scenario file's TOML itself, for a scenario written on the fly (a capability trial):
+    the case runs a copy written into its own folder, on any worker. It may name a built-in
+    system (``default``, ``builtin:<file>``) but no file relative to itself."""
 
 
 @dataclass(frozen=True)
@@ -279,13 +289,20 @@ def _worker_unpack_dir() -> str:
     return _WORKER_UNPACK[0]
 
 
-def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
+def run_case(
+    case: Case, timeout: float = 3600.0, shipment: Shipment | None = None
+) -> dict[str, Any]:
     """Run one case and return its row (never raises for a failed case).
 
     The case runs in a fresh interpreter (``python -m orchestrator run``) started by the worker:
     pythonfmu serves every FMU of a process from one interpreter and, in 0.7, does not survive
     several failed FMU instances in one process (measured: a segfault in the garbage collector
     after the second). A crash of one case is then that case's error, not the worker's end.
+
+    With a ``shipment`` (a sweep on Dask), the worker unpacks it (once per content) and the
+    case runs on those files: ``$VERENIKI_FMU_DIR`` is the unpacked folder, and a user's
+    scenario file is its shipped copy. Without one, the case finds the FMUs as this process
+    does.
     """
     row: dict[str, Any] = {
         "case_id": case.case_id,
@@ -295,14 +312,29 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
         **case.grid,
     }
     start = time.perf_counter()
+    env = {**os.environ, UNPACK_DIR_ENV: _worker_unpack_dir()}
+    scenario = case.scenario
+    if shipment is not None:
+        try:
+            folder = unpack(shipment)
+        except OSError as err:  # the worker's disk, not the case: still a row
+            row.update(status="failed", error=f"cannot unpack the shipped files: {err}")
+            row["wall_time_s"] = time.perf_counter() - start
+            return row
+        env[FMU_DIR_ENV] = str(folder)
+        scenario = shipment.scenario_path(folder, case.scenario)
     with tempfile.TemporaryDirectory(prefix="vereniki_case_") as tmp:
+        if case.text is not None:
+            scenario = str(Path(tmp) / "scenario" / Path(case.scenario).name)
+            Path(scenario).parent.mkdir()
+            Path(scenario).write_text(case.text, encoding="utf-8")
         cmd = [
             sys.executable,
             "-m",
             "orchestrator",
             "-q",
             "run",
-            case.scenario,
+            scenario,
             "--out",
             tmp,
             "--no-plots",
@@ -313,7 +345,6 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
             else:
                 cmd += ["--set", f"{'plant.seed' if key == 'seed' else key}={_literal(value)}"]
         try:
-            env = {**os.environ, UNPACK_DIR_ENV: _worker_unpack_dir()}
             proc = subprocess.run(
                 cmd, capture_output=True, text=True, timeout=timeout, check=False, env=env
             )
@@ -327,6 +358,8 @@ def run_case(case: Case, timeout: float = 3600.0) -> dict[str, Any]:
             metrics = record["metrics"]
             row.update(status="ok", error="")
             row.update({k: v for k, v in metrics.items() if not isinstance(v, (dict, list))})
+            row["windows"] = metrics.get("windows", [])  # not columns of a sweep's table
+            row["time_at_limit"] = metrics.get("time_at_limit", {})
             row["weak_reasons"] = "; ".join(metrics.get("weak_reasons") or [])
         else:
             detail = record.get("error") or (proc.stderr.strip() if proc else "")
@@ -477,8 +510,31 @@ def _run_on_dask(
     workers: int | None,
 ) -> None:
     """Submit the cases to the cluster at ``scheduler`` (or a LocalCluster started and shut
-    down here) and record each row as its case finishes."""
-    from dask.distributed import Client, LocalCluster, as_completed  # noqa: PLC0415
+    down here) and record each row as its case finishes.
+
+    The files the cases read go to the cluster once, as one shipment
+    (:func:`~orchestrator.study.shipping.to_cluster`); each case is given its future."""
+    from dask.distributed import as_completed  # noqa: PLC0415
+
+    shipment = shipment_for(
+        [c.scenario for c in todo], overrides={c.scenario: c.overrides for c in todo}
+    )
+    with dask_client(scheduler, workers) as client:
+        shipped = to_cluster(client, shipment)
+        futures = [
+            client.submit(run_case, c, shipment=shipped, pure=False, key=f"case-{c.case_id}")
+            for c in todo
+        ]
+        for future in as_completed(futures):
+            record(future.result())
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A Dask client of the cluster at ``scheduler``, or of a ``LocalCluster`` of ``workers``
+    single-threaded worker processes (default: one per core) started here and shut down at the
+    end."""
+    from dask.distributed import Client, LocalCluster  # noqa: PLC0415
 
     cluster = None
     if scheduler is None:
@@ -498,9 +554,7 @@ def _run_on_dask(
             signal.signal(signal.SIGINT, previous)
     client = Client(scheduler or cluster)
     try:
-        futures = [client.submit(run_case, c, pure=False, key=f"case-{c.case_id}") for c in todo]
-        for future in as_completed(futures):
-            record(future.result())
+        yield client
     finally:
         client.close()
         if cluster is not None:
