@@ -459,3 +459,24 @@ def test_a_users_scenario_file_runs_on_a_remote_worker(
     shipment = shipment_for(["scenarios/mine.toml"])
     [(_, copy)] = shipment.scenarios
     assert (remote.worker_tmp / SHIPPED_DIR / shipment.key / copy).is_file()
+
+
+@pytest.mark.fmu
+@pytest.mark.slow
+def test_a_capability_analysis_runs_on_a_remote_worker_without_fmus(
+    remote: Remote, fmu_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The trials are written on the fly: each carries its scenario, the FMUs travel once."""
+    from orchestrator.study.capability import CapabilityOptions, run_capability  # noqa: PLC0415
+
+    monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", fmu_dir)
+    options = CapabilityOptions(
+        directions=1, failures=("intact",), settle=20.0, window=20.0, resolution=8.0
+    )
+    result = _within(
+        180, lambda: run_capability(options, tmp_path / "cap", scheduler=remote.address)
+    )
+    assert len(result.trials) >= 1
+    assert (result.trials["status"] == "ok").all(), result.trials["error"].tolist()
+    assert result.limits["wind_speed"].iloc[0] <= result.limits["static_wind_speed"].iloc[0]
+    assert shipment_for(["station-keeping"]).key in remote.shipped()
