@@ -4,7 +4,8 @@
 ``python benchmarks/capability_bench.py [--full] [--workers N] [--out DIR]`` runs the quick
 analysis (the command's defaults: 12 directions, intact and the worst single failure, seed 1;
 the target is ≤ 10 min on 2 cores), or with ``--full`` the full one, into a fresh folder
-(a temporary one unless ``--out``), and prints:
+(a temporary one unless ``--out``; ``--directions N`` analyses N directions only, a slice whose
+wall time scales to the whole), and prints:
 
 - the wall time of the whole analysis and of its static part;
 - the trials run, and the sum of their wall times (each a fresh interpreter running one
@@ -24,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from orchestrator.study.capability import CapabilityOptions, run_capability
@@ -32,10 +34,15 @@ from orchestrator.study.capability import CapabilityOptions, run_capability
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="the full analysis (hours)")
+    parser.add_argument(
+        "--directions", type=int, help="fewer directions: a slice of the analysis, to scale up"
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, help="the analysis folder (default: temporary)")
     args = parser.parse_args(argv)
     options = CapabilityOptions.full() if args.full else CapabilityOptions()
+    if args.directions is not None:
+        options = replace(options, directions=args.directions)
     with tempfile.TemporaryDirectory(prefix="vereniki_capability_") as tmp:
         out = args.out or Path(tmp) / "capability"
         if (out / "capability.csv").exists():

@@ -186,7 +186,7 @@ def test_a_small_analysis_end_to_end_resumes_and_reruns_a_trial(
     assert (held["max_distance_m"] <= 5.0).all()
     assert (held["max_heading_error_deg"] <= 10).all()
     report = (out / "report.md").read_text()
-    assert "current **0.3 m/s**" in report
+    assert "site value **0.3 m/s**" in report
     assert "worst single failure" in report
 
     again = run_cli(fmu_dir, "capability", *SMALL, "--serial", "--out", str(out))

@@ -439,7 +439,9 @@ class CapabilityResult:
     with ``static_only``), ``beaufort``, ``lowest_failed`` and ``trials``."""
     trials: pd.DataFrame  # the rows of capability.csv of this analysis
     wall_time_s: float
+    """[s] of this call (a resumed analysis: of what it still had to run)."""
     out: Path
+    ran: int = 0  # the trials run by this call (the others were in capability.csv)
     files: tuple[Path, ...] = ()
 
 
@@ -474,6 +476,81 @@ class _Pool:
                 yield future.result()
 
 
+class _Trials:
+    """The bisections' trials: each bisection taken as far as ``capability.csv`` goes, its next
+    trial submitted to the pool, each finished row appended and fed back to its bisection."""
+
+    def __init__(
+        self,
+        options: CapabilityOptions,
+        bisections: dict[tuple[float, str], Bisection],
+        out: Path,
+        beaufort: Sequence[Mapping[str, float]],
+        progress: bool,
+    ) -> None:
+        self.options, self.bisections, self.beaufort = options, bisections, beaufort
+        self.table = out / "capability.csv"
+        self.folder = out / "trials"
+        self.folder.mkdir(exist_ok=True)
+        self.done = _read_rows(self.table)
+        self.ours: list[str] = []  # the case ids of this analysis, in the order asked
+        self.waiting: dict[str, tuple[tuple[float, str], float, Path, set[int]]] = {}
+        self.ran = 0
+        self.bar = tqdm(unit="trial", desc="capability", disable=not progress or None, total=0)
+
+    def run(self, pool: _Pool) -> None:
+        for where in self.bisections:
+            self.advance(where, pool)
+        for row in pool.results():
+            if row["status"] == "interrupted":  # Ctrl-C reached the trial: not a result
+                raise KeyboardInterrupt
+            trial = row["case_id"].rsplit("-s", 1)[0]
+            where, speed, file, missing = self.waiting[trial]
+            bf = beaufort_number(speed, self.beaufort)
+            result = _trial_row(row, trial, where, speed, bf, file)
+            _append(self.table, result)
+            self.done[result["case_id"]] = result
+            self.ran += 1
+            self.bar.update()
+            missing.discard(int(row["seed"]))
+            if not missing:
+                del self.waiting[trial]
+                self.bisections[where].record(speed, self.held(trial))
+                self.advance(where, pool)
+
+    def held(self, trial: str) -> bool:
+        """Every seed of ``trial`` held."""
+        return all(bool(self.done[f"{trial}-s{s}"]["held"]) for s in self.options.seeds)
+
+    def advance(self, where: tuple[float, str], pool: _Pool) -> None:
+        """Take the bisection at ``where`` as far as the recorded trials go; submit the next
+        trial's missing seeds (its scenario file written for a rerun, its text in each case)."""
+        bisection = self.bisections[where]
+        while (speed := bisection.next_speed()) is not None:
+            data = trial_scenario(self.options, where[0], where[1], speed)
+            trial = _trial_id(data)
+            file = self.folder / f"{trial}.toml"
+            text = tomli_w.dumps(data)
+            if not file.is_file():
+                file.write_text(text)
+            ids = {seed: f"{trial}-s{seed}" for seed in self.options.seeds}
+            self.ours.extend(ids.values())
+            missing = {s for s, case_id in ids.items() if case_id not in self.done}
+            if missing:
+                self.waiting[trial] = (where, speed, file, missing)
+                self.bar.total += len(missing)
+                self.bar.refresh()
+                for seed in sorted(missing):
+                    pool.submit(
+                        Case(ids[seed], where[1], str(file), {"seed": seed}, {}, seed, text)
+                    )
+                return
+            bisection.record(speed, self.held(trial))
+
+    def rows(self) -> list[dict[str, Any]]:
+        return [self.done[c] for c in dict.fromkeys(self.ours) if c in self.done]
+
+
 def run_capability(
     options: CapabilityOptions,
     out: Path | str,
@@ -498,81 +575,31 @@ def run_capability(
     worst = static.worst_failure()[0]
     failures = tuple(dict.fromkeys(worst if c == WORST else c for c in options.failures))
     out.mkdir(parents=True, exist_ok=True)
-    table = out / "capability.csv"
-    trials_dir = out / "trials"
-    trials_dir.mkdir(exist_ok=True)
-    done = _read_rows(table)
-    ours: list[str] = []
     bisections = {
         (d, f): Bisection(static.limit(f, d), options.resolution)
         for f in failures
         for d in options.directions_deg
     }
-    waiting: dict[str, tuple[tuple[float, str], float, Path, set[int]]] = {}
-    bar = tqdm(unit="trial", desc="capability", disable=not progress or None, total=0)
-
-    def advance(where: tuple[float, str], pool: _Pool) -> None:
-        """Take the bisection at ``where`` as far as the recorded trials go; submit the next."""
-        bisection = bisections[where]
-        while (speed := bisection.next_speed()) is not None:
-            data = trial_scenario(options, where[0], where[1], speed)
-            trial = _trial_id(data)
-            file = trials_dir / f"{trial}.toml"
-            text = tomli_w.dumps(data)
-            if not file.is_file():
-                file.write_text(text)
-            ids = {seed: f"{trial}-s{seed}" for seed in options.seeds}
-            ours.extend(ids.values())
-            missing = {s for s, case_id in ids.items() if case_id not in done}
-            if missing:
-                waiting[trial] = (where, speed, file, missing)
-                bar.total += len(missing)
-                bar.refresh()
-                for seed in sorted(missing):
-                    overrides = {"seed": seed}
-                    pool.submit(Case(ids[seed], where[1], str(file), overrides, {}, seed, text))
-                return
-            bisection.record(speed, all(bool(done[c]["held"]) for c in ids.values()))
-
-    client_cm = None if serial or options.static_only else dask_client(scheduler, workers)
+    trials = _Trials(options, bisections, out, static.beaufort, progress)
     try:
         if not options.static_only:
-            with client_cm if client_cm is not None else contextlib.nullcontext() as client:
+            cluster = contextlib.nullcontext() if serial else dask_client(scheduler, workers)
+            with cluster as client:
                 shipment = None
-                if (
-                    client is not None
-                ):  # the FMUs, once, keyed by content (the trials: in each case)
+                if client is not None:  # the FMUs once, keyed by content; each trial its text
                     shipment = to_cluster(client, shipment_for([CONTROLLERS[options.controller]]))
-                pool = _Pool(client, shipment)
-                for where in bisections:
-                    advance(where, pool)
-                for row in pool.results():
-                    trial = row["case_id"].rsplit("-s", 1)[0]
-                    where, speed, file, missing = waiting[trial]
-                    bf = beaufort_number(speed, static.beaufort)
-                    if row["status"] == "interrupted":
-                        raise KeyboardInterrupt
-                    trial_row = _trial_row(row, trial, where, speed, bf, file)
-                    _append(table, trial_row)
-                    done[trial_row["case_id"]] = trial_row
-                    bar.update()
-                    missing.discard(int(row["seed"]))
-                    if not missing:
-                        del waiting[trial]
-                        ids = [f"{trial}-s{s}" for s in options.seeds]
-                        bisections[where].record(speed, all(bool(done[c]["held"]) for c in ids))
-                        advance(where, pool)
+                trials.run(_Pool(client, shipment))
     except KeyboardInterrupt:
         raise SweepInterrupted(
-            f"interrupted: the finished trials are in {table}; the same command resumes the "
-            "analysis"
+            f"interrupted: the finished trials are in {trials.table}; the same command resumes "
+            "the analysis"
         ) from None
     finally:
-        bar.close()
+        trials.bar.close()
     limits = _limits(static, bisections, failures, options)
-    trials = pd.DataFrame([done[c] for c in dict.fromkeys(ours) if c in done], columns=_COLUMNS)
+    rows = pd.DataFrame(trials.rows(), columns=_COLUMNS)
     result = CapabilityResult(
-        options, static, failures, limits, trials, time.perf_counter() - started, out
+        options, static, failures, limits, rows, time.perf_counter() - started, out, trials.ran
     )
     return _write(result)
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 from matplotlib.projections.polar import PolarAxes
 
 from .metrics import HEADING_TOLERANCE_DEG
@@ -65,7 +66,7 @@ def plot_capability(result: CapabilityResult, path: Path | str) -> Path:
     # the Beaufort classes as rings, labelled on the left
     for row in static.beaufort:
         upper = float(row["wind_upper"])
-        if 0.0 < upper < r_max:
+        if 0.3 * r_max < upper < r_max:  # the inner ones lie under the platform
             ring = np.linspace(0.0, 2.0 * math.pi, 181)
             ax.plot(ring, np.full_like(ring, upper), color="0.6", lw=0.6, ls=":")
             ax.text(
@@ -78,7 +79,7 @@ def plot_capability(result: CapabilityResult, path: Path | str) -> Path:
         what = (
             f"time domain: R = {options.radius:g} m, ±{HEADING_TOLERANCE_DEG:g}°, "
             f"{options.window:g} s window after {options.settle:g} s, "
-            f"seeds {', '.join(map(str, options.seeds))}"
+            f"seed{'s' if len(options.seeds) > 1 else ''} {', '.join(map(str, options.seeds))}"
         )
     fig.suptitle(
         f"DP capability of Vereniki, {options.controller} controller\n"
@@ -87,8 +88,8 @@ def plot_capability(result: CapabilityResult, path: Path | str) -> Path:
         fontsize=10,
     )
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    note = "radius: mean wind [m/s]\ndotted rings: upper bounds\nof the Beaufort classes"
-    fig.text(0.83, 0.22, note, fontsize=8, color="0.35", va="top")
+    note = "radius: mean wind [m/s]\ndotted rings (Bf):\nBeaufort classes'\nupper bounds"
+    fig.text(0.82, 0.2, note, fontsize=8, color="0.35", va="top")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path
@@ -99,11 +100,13 @@ def _platform(
 ) -> None:
     """The platform's outline and its jets in the centre of the polar axes, bow up."""
     box = ax.get_position()  # type: ignore[attr-defined]
-    size = 0.13
+    size = 0.15
     cx, cy = box.x0 + box.width / 2, box.y0 + box.height / 2
     inset = fig.add_axes((cx - size / 2, cy - size / 2, size, size))
     inset.set_axis_off()
     inset.set_aspect("equal")
+    span = max(*(abs(v) for xy in jets.values() for v in xy), 1.0) * 1.35
+    inset.add_patch(Circle((0.0, 0.0), 1.02 * span, color="white", zorder=0))
     # {B}: x forward (up on the plot), y to starboard (right)
     xs = [jets[j][1] for j in jets] + [jets[next(iter(jets))][1]]
     ys = [jets[j][0] for j in jets] + [jets[next(iter(jets))][0]]
@@ -112,10 +115,8 @@ def _platform(
     for name, (x, y) in jets.items():
         colour = _COLOURS.get(name, "black") if name in lost else "0.2"
         inset.plot(y, x, "o", color=colour, ms=6)
-        inset.annotate(name, (y, x), xytext=(0, 5), textcoords="offset points", ha="center",
-                       fontsize=7)  # fmt: skip
-    span = max(*(abs(v) for xy in jets.values() for v in xy), 1.0) * 1.35
+        inset.annotate(name, (y, x), xytext=(0, 5 if x > 0 else -11), textcoords="offset points",
+                       ha="center", fontsize=7)  # fmt: skip
     inset.set_xlim(-span, span)
     inset.set_ylim(-span, span)
-    inset.annotate("", xy=(0, span), xytext=(0, 0.55 * span),
-                   arrowprops={"arrowstyle": "->", "color": "0.3"})  # fmt: skip
+    inset.text(0.0, -1.15 * span, "bow ↑", ha="center", va="bottom", fontsize=7, color="0.3")

@@ -153,7 +153,13 @@ def write_report(result: CapabilityResult, path: Path | str, written: str = "") 
             + (f" (see `capability.csv`: {failed['error'].iloc[0][:200]})" if len(failed) else ""),
         ]
     lines += [
-        f"- the whole analysis: {result.wall_time_s:.0f} s of wall time",
+        f"- this command: {result.wall_time_s:.0f} s of wall time"
+        + (
+            f", running {result.ran} of the {len(trials)} trials (the others were in "
+            "`capability.csv` already)"
+            if result.ran < len(trials)
+            else ""
+        ),
         "",
         "Every trial is a scenario file in `trials/` (`capability.csv` names it): rerun one alone "
         "with `vereniki-cosim run trials/<id>.toml --set plant.seed=<seed>`.",
