@@ -114,6 +114,8 @@ def _print_metrics(result: Any) -> None:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set or [], args.algorithm, args.duration)
+    if args.seed is not None:
+        overrides["seed"] = args.seed
     scenario = load_scenario(args.scenario, overrides=overrides)
     result = run_scenario(scenario, out=args.out, progress=not args.quiet, plots=not args.no_plots)
     if not args.quiet:
@@ -261,7 +263,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         "duration [s]": first.duration,
         "communication step [s]": first.step,
         "target": f"centre ({first.target[0]:g}, {first.target[1]:g}) m, r = {first.radius:g} m",
-        "written": datetime.datetime.now().isoformat(timespec="seconds"),
+        "written": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
     }
     written += write_table_one(out, rows, conditions=conditions, notes=notes)
     print(format_table_one_extended(rows))
@@ -382,6 +384,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_set(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="master algorithm")
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    p.add_argument("--seed", type=int, help="the plant's seed: sea and sensor noise (default 1)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots (faster)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser(

@@ -305,6 +305,11 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
         problems.append(("order", f"must list each instance once: {instances}"))
         order = instances
     seed = data.get("seed")
+    plant = (data.get("parameters") or {}).get("plant")
+    if isinstance(plant, dict) and "seed" in plant:  # the plant's seed is the scenario's seed:
+        plant = {k: v for k, v in plant.items() if k != "seed"}  # one value, the one recorded
+        seed = data["parameters"]["plant"]["seed"]
+        data = {**data, "parameters": {**data["parameters"], "plant": plant}}
     if seed is not None and not (
         isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**31
     ):

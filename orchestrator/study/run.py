@@ -17,6 +17,7 @@ import datetime
 import functools
 import json
 import logging
+import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -72,6 +73,33 @@ class RunResult:
     def signals(self) -> pd.DataFrame:
         """Every recorded signal: ``time`` and one ``<instance>.<variable>`` column each."""
         return pd.read_csv(self.run_dir / "signals.csv")
+
+
+def software() -> dict[str, str | None]:
+    """What ran: the package's version and, in a git checkout, its commit (``+dirty`` when the
+    tree has changes), for the record of a run."""
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+
+    try:
+        package = version("vereniki-cosim")
+    except PackageNotFoundError:
+        package = None
+    commit = None
+    root = Path(__file__).resolve().parents[2]
+    if (root / ".git").exists():
+        try:
+            head = subprocess.run(
+                ["git", "-C", str(root), "rev-parse", "HEAD"],
+                capture_output=True, text=True, timeout=10, check=True,
+            ).stdout.strip()  # fmt: skip
+            dirty = subprocess.run(
+                ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True, text=True, timeout=10, check=True,
+            ).stdout.strip()  # fmt: skip
+            commit = head + ("+dirty" if dirty else "")
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return {"package": "vereniki-cosim", "version": package, "git_commit": commit}
 
 
 def _start(scenario: Scenario, inst: str, var: str, default: float) -> float:
@@ -171,7 +199,8 @@ def run_scenario(
         "events": [e.__dict__ for e in scenario.events],
         "fmus": fmus,
         "status": "running",
-        "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        "started": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "software": software(),
     }
     _write_json(run_dir / "run.json", record)
 

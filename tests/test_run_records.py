@@ -1,0 +1,44 @@
+"""A run's record tells the truth: the seed it ran, what ran it, when (with its time zone)."""
+
+from __future__ import annotations
+
+import datetime
+import json
+from pathlib import Path
+
+import pytest
+
+from .conftest import ROOT, run_cli
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("how", [["--seed", "2"], ["--set", "plant.seed=2"]])
+def test_the_seed_recorded_is_the_seed_run(how: list[str], fmu_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = ("-q", "run", "paper-a", "--duration", "1", "--no-plots", "--out", str(out), *how)
+    proc = run_cli(fmu_dir, *args)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    record = json.loads((out / "run.json").read_text())
+    assert record["seed"] == 2
+    assert record["start_values"]["plant"]["seed"] == 2
+    assert "| seed | 2 |" in (out / "report.md").read_text()
+    started = datetime.datetime.fromisoformat(record["started"])
+    assert started.tzinfo is not None
+    software = record["software"]
+    assert software["package"] == "vereniki-cosim"
+    assert software["version"]
+    if (ROOT / ".git").exists():
+        assert len(software["git_commit"].removesuffix("+dirty")) == 40
+
+
+@pytest.mark.fmu
+def test_another_seed_is_another_sea(fmu_dir: Path, tmp_path: Path) -> None:
+    """The seed reaches the plant: seeds 1 and 2 give other signals."""
+    signals = []
+    for seed in ("1", "2"):
+        out = tmp_path / seed
+        args = ("-q", "run", "paper-a", "--duration", "2", "--no-plots", "--out", str(out))
+        proc = run_cli(fmu_dir, *args, "--seed", seed)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        signals.append((out / "signals.csv").read_text())
+    assert signals[0] != signals[1]
