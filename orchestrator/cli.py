@@ -11,6 +11,7 @@ import atexit
 import datetime
 import logging
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -112,11 +113,34 @@ def _print_metrics(result: Any) -> None:
         )
 
 
+def _fresh_run_folder(out: Path | None, force: bool) -> None:
+    """Refuse a ``--out`` that holds files (two runs' files would mix), unless ``force`` and it
+    is a run folder (it has a ``run.json``): then it is emptied. Nothing else is ever removed."""
+    if out is None or not out.is_dir() or not any(out.iterdir()):
+        return
+    if not force:
+        raise ScenarioError(
+            "--out",
+            [(str(out), "holds files already: give another folder, or --force to replace a run")],
+        )
+    if not (out / "run.json").is_file():
+        raise ScenarioError(
+            "--out",
+            [(str(out), "is not a run folder (no run.json): not cleared, even with --force")],
+        )
+    for child in out.iterdir():
+        if child.is_dir() and not child.is_symlink():
+            shutil.rmtree(child)
+        else:
+            child.unlink()
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set or [], args.algorithm, args.duration)
     if args.seed is not None:
         overrides["seed"] = args.seed
     scenario = load_scenario(args.scenario, overrides=overrides)
+    _fresh_run_folder(args.out, args.force)
     result = run_scenario(scenario, out=args.out, progress=not args.quiet, plots=not args.no_plots)
     if not args.quiet:
         _print_metrics(result)
@@ -386,6 +410,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="override the scenario's duration [s]")
     p.add_argument("--seed", type=int, help="the plant's seed: sea and sensor noise (default 1)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots (faster)")
+    p.add_argument(
+        "--force", action="store_true", help="replace the run already in --out (a run folder)"
+    )
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser(
         "export", parents=[common], help="write a folder that libcosim, ecos and FMPy run"

@@ -42,3 +42,28 @@ def test_another_seed_is_another_sea(fmu_dir: Path, tmp_path: Path) -> None:
         assert proc.returncode == 0, proc.stderr[-2000:]
         signals.append((out / "signals.csv").read_text())
     assert signals[0] != signals[1]
+
+
+@pytest.mark.fmu
+def test_a_run_folder_is_never_mixed_with_another_run(fmu_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    args = ("-q", "run", "paper-a", "--duration", "1", "--no-plots", "--out", str(out))
+    assert run_cli(fmu_dir, *args).returncode == 0
+    (out / "notes.txt").write_text("from the first run")
+    again = run_cli(fmu_dir, *args)
+    assert again.returncode == 2
+    assert "holds files already" in again.stderr
+    assert "--force" in again.stderr
+    assert "Traceback" not in again.stderr
+    forced = run_cli(fmu_dir, *args, "--force")
+    assert forced.returncode == 0, forced.stderr[-2000:]
+    assert not (out / "notes.txt").exists()  # the old run's files are gone
+    assert (out / "run.json").is_file()
+
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "thesis.tex").write_text("keep me")
+    refused = run_cli(fmu_dir, *args[:-1], str(other), "--force")
+    assert refused.returncode == 2
+    assert "not a run folder" in refused.stderr
+    assert (other / "thesis.tex").read_text() == "keep me"

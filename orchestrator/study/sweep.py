@@ -336,7 +336,7 @@ def run_case(
             "run",
             scenario,
             "--out",
-            tmp,
+            str(Path(tmp) / "run"),
             "--no-plots",
         ]
         for key, value in case.overrides.items():
@@ -348,7 +348,7 @@ def run_case(
             proc = subprocess.run(
                 cmd, capture_output=True, text=True, timeout=timeout, check=False, env=env
             )
-            run = Path(tmp) / "run.json"
+            run = Path(tmp) / "run" / "run.json"
             record = json.loads(run.read_text()) if run.is_file() else {}
         except subprocess.TimeoutExpired:
             proc, record = None, {"status": "failed", "error": f"timed out after {timeout} s"}
