@@ -20,7 +20,13 @@ from pathlib import Path
 from typing import Any
 
 from .engine.export import export_scenario
-from .engine.scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
+from .engine.scenario import (
+    Scenario,
+    ScenarioError,
+    UsageError,
+    builtin_scenarios,
+    load_scenario,
+)
 from .study.report import TableOneRow, format_table_one_extended, write_table_one
 from .study.run import RunError, run_scenario
 from .study.studies import STUDIES
@@ -63,7 +69,7 @@ def _overrides(
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or "." not in key:
-            raise ScenarioError("--set", [(pair, "expected instance.variable=value")])
+            raise UsageError("--set", [(pair, "expected instance.variable=value")])
         out[key.strip()] = _value(value.strip())
     if algorithm:
         out["algorithm"] = algorithm
@@ -74,6 +80,7 @@ def _overrides(
 
 def _cmd_build(args: argparse.Namespace) -> int:
     cmd = [sys.executable, "-m", "fmus.build"] + (["--dest", str(args.dest)] if args.dest else [])
+    cmd += ["--only", *args.only] if args.only else []
     return subprocess.run(cmd, check=False).returncode
 
 
@@ -119,12 +126,12 @@ def _fresh_run_folder(out: Path | None, force: bool) -> None:
     if out is None or not out.is_dir() or not any(out.iterdir()):
         return
     if not force:
-        raise ScenarioError(
+        raise UsageError(
             "--out",
             [(str(out), "holds files already: give another folder, or --force to replace a run")],
         )
     if not (out / "run.json").is_file():
-        raise ScenarioError(
+        raise UsageError(
             "--out",
             [(str(out), "is not a run folder (no run.json): not cleared, even with --force")],
         )
@@ -135,11 +142,30 @@ def _fresh_run_folder(out: Path | None, force: bool) -> None:
             child.unlink()
 
 
+_OPTIONS = {"duration": "--duration", "seed": "--seed", "algorithm": "--algorithm"}
+
+
+def _load(source: str | Path, overrides: dict[str, Any]) -> Scenario:
+    """:func:`load_scenario`, its problems that come from the command line (``overrides``)
+    named by their option (``--set plant.mass``, ``--duration``), not as the file's."""
+    try:
+        return load_scenario(source, overrides=overrides)
+    except ScenarioError as err:
+        labels = {
+            k if k in _OPTIONS else f"parameters.{k}": _OPTIONS.get(k, f"--set {k}")
+            for k in overrides
+        }
+        problems = [(labels.get(key, key), message) for key, message in err.problems]
+        if all(key in labels for key, _ in err.problems):
+            raise UsageError("the command line", problems) from None
+        raise ScenarioError(err.source, problems) from None
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set or [], args.algorithm, args.duration)
     if args.seed is not None:
         overrides["seed"] = args.seed
-    scenario = load_scenario(args.scenario, overrides=overrides)
+    scenario = _load(args.scenario, overrides)
     _fresh_run_folder(args.out, args.force)
     result = run_scenario(scenario, out=args.out, progress=not args.quiet, plots=not args.no_plots)
     if not args.quiet:
@@ -148,7 +174,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario, overrides=_overrides(args.set or [], None))
+    scenario = _load(args.scenario, _overrides(args.set or [], None))
     written = export_scenario(scenario, args.dir)
     if not args.quiet:
         print(f"exported {scenario.name} to {args.dir}: " + ", ".join(p.name for p in written))
@@ -161,7 +187,7 @@ def host_env() -> dict[str, str]:
     names = [sysconfig.get_config_var(k) for k in ("INSTSONAME", "LDLIBRARY")]
     libpython = next((libdir / n for n in names if n and (libdir / n).is_file()), None)
     if libpython is None:
-        raise ScenarioError(
+        raise UsageError(
             "host-env",
             [
                 (
@@ -181,7 +207,18 @@ def _cmd_host_env(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_workers(args: argparse.Namespace) -> None:
+    """``--workers`` is a count of processes: at least 1 (omitted: one per core)."""
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(
+            "--workers", [(str(args.workers), "must be at least 1 (omit it: one per core)")]
+        )
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers", [("", "sizes a LocalCluster: not with --scheduler")])
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    _check_workers(args)
     sweep = load_sweep(args.sweep, overrides=_overrides(args.set or [], None))
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
     rows = run_sweep(
@@ -199,6 +236,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if sweep.overrides:
             fixed = ", ".join(f"{key} = {value!r}" for key, value in sweep.overrides.items())
             print(f"every case with {fixed}")
+    completed = int((rows["status"] == "ok").sum()) if len(rows) else 0
+    if len(rows) and not completed:
+        first = str(rows["error"].iloc[0]).strip().splitlines()
+        print(
+            f"sweep failed: every one of its {len(rows)} cases failed; the first: "
+            f"{first[-1] if first else 'no error recorded'} (all in {out / 'cases.csv'})",
+            file=sys.stderr,
+        )
+        return 1
     study = STUDIES.get(sweep.study or "")
     if study is not None and study.report is not None and not args.quiet and len(rows):
         print(study.report(rows))
@@ -308,13 +354,12 @@ def _seeds(text: str) -> tuple[int, ...]:
         try:
             seeds += list(range(int(first), int(last) + 1)) if dash else [int(part)]
         except ValueError:
-            raise ScenarioError(
-                "--seeds", [(text, "expected whole numbers: 1,2,3 or 1-3")]
-            ) from None
+            raise UsageError("--seeds", [(text, "expected whole numbers: 1,2,3 or 1-3")]) from None
     return tuple(dict.fromkeys(seeds))
 
 
 def _cmd_capability(args: argparse.Namespace) -> int:
+    _check_workers(args)
     from .study.capability import CapabilityOptions, run_capability  # noqa: PLC0415
     from .study.capability_report import format_limits, summary_lines  # noqa: PLC0415
 
@@ -346,7 +391,7 @@ def _cmd_capability(args: argparse.Namespace) -> int:
         if "settle" in changes and changes["settle"] + window != args.duration:
             problems.append(("--duration", "give two of --settle, --window and --duration"))
         if problems:
-            raise ScenarioError("capability", problems)
+            raise UsageError("capability options", problems)
         changes["settle"] = args.duration - window
     options = CapabilityOptions.full(**changes) if args.full else CapabilityOptions(**changes)
     out = args.out or Path("runs") / f"capability-{options.controller}"
@@ -397,6 +442,7 @@ def _parser() -> argparse.ArgumentParser:
         "build", parents=[common], help="build the FMUs (same as python build_fmus.py)"
     )
     p.add_argument("--dest", type=Path, help="output folder (default build/fmus)")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="build only these FMUs")
     p.set_defaults(func=_cmd_build)
     p = sub.add_parser("list", parents=[common], help="list the built-in scenarios")
     p.set_defaults(func=_cmd_list)

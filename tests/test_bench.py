@@ -67,7 +67,7 @@ def test_bench_without_the_fmus_says_to_build_them(tmp_path: Path) -> None:
     )  # fmt: skip
     assert proc.returncode == 2, proc.stdout
     assert "VerenikiPlant.fmu not found" in proc.stderr
-    assert "run `python build_fmus.py`" in proc.stderr
+    assert f"run `python build_fmus.py --dest {tmp_path}`" in proc.stderr  # where it looks
     assert proc.stdout == ""  # no table of rows that did not run
 
 

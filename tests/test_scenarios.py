@@ -141,7 +141,7 @@ def test_missing_fmu_gives_the_build_hint(tmp_path: Path, monkeypatch: pytest.Mo
     monkeypatch.setattr("orchestrator.engine.scenario.DEFAULT_FMU_DIR", tmp_path / "nothing")
     with pytest.raises(ScenarioError) as info:
         load_scenario(_write(tmp_path, GOOD))
-    assert "run `python build_fmus.py`" in str(info.value)
+    assert f"run `python build_fmus.py --dest {tmp_path / 'nothing'}`" in str(info.value)
     assert "unknown simulator" not in str(info.value)  # its connections are not blamed again
 
 

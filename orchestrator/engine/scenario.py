@@ -10,6 +10,7 @@ copy one to start your own.
 
 from __future__ import annotations
 
+import difflib
 import fnmatch
 import logging
 import math
@@ -35,6 +36,7 @@ __all__ = [
     "FMU_DIR_ENV",
     "Scenario",
     "ScenarioError",
+    "UsageError",
     "builtin_scenarios",
     "load_scenario",
     "start_values",
@@ -73,12 +75,25 @@ _REL = 1e-9
 
 
 class ScenarioError(ValueError):
-    """A scenario that cannot run; ``problems`` lists (key path, message) for every mistake."""
+    """A scenario that cannot run; ``problems`` lists (key path, message) for every mistake.
 
-    def __init__(self, source: str, problems: list[tuple[str, str]]) -> None:
-        self.problems = problems
+    ``kind`` names what ``source`` is in the message (``scenario``; empty for a source that
+    says it itself: "the command line", "capability options")."""
+
+    def __init__(
+        self, source: str, problems: list[tuple[str, str]], kind: str = "scenario"
+    ) -> None:
+        self.source, self.problems = source, problems
         lines = "\n".join(f"  - {key}: {msg}" if key else f"  - {msg}" for key, msg in problems)
-        super().__init__(f"scenario {source}: {len(problems)} problem(s):\n{lines}")
+        where = f"{kind} {source}" if kind else source
+        super().__init__(f"{where}: {len(problems)} problem(s):\n{lines}")
+
+
+class UsageError(ScenarioError):
+    """A mistake in a command's options (``--workers 0``): named by the option, not a file."""
+
+    def __init__(self, option: str, problems: list[tuple[str, str]]) -> None:
+        super().__init__(option, problems, kind="")
 
 
 @dataclass(frozen=True)
@@ -155,7 +170,13 @@ def _check_value(
         return [(key, f"unknown instance {inst!r} (the system has {names})")]
     variables = {v.name: v for v in sim.model.modelVariables}
     if var not in variables:
-        close = [n for n in variables if n.split(".")[-1] == var.rsplit(".", maxsplit=1)[-1]][:3]
+        candidates = [n for n, v in variables.items() if v.causality in settable]
+        close = difflib.get_close_matches(var, candidates, n=3, cutoff=0.6)
+        close += [  # the same last part under another group (gains_a.k1 for k1)
+            n
+            for n in candidates
+            if n.split(".")[-1] == var.rsplit(".", maxsplit=1)[-1] and n not in close
+        ][: 3 - len(close)]
         hint = f"; did you mean {', '.join(close)}?" if close else ""
         return [(key, f"{inst} ({sim.model.modelName}) has no variable {var!r}{hint}")]
     v = variables[var]
@@ -208,8 +229,10 @@ def load_scenario(
     name = path.stem
     if not path.is_file():
         known = ", ".join(builtins)
+        close = difflib.get_close_matches(str(source), list(builtins), n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
         raise ScenarioError(
-            str(source), [("", f"no such file or built-in scenario (built-in: {known})")]
+            str(source), [("", f"no such file or built-in scenario{hint} (built-in: {known})")]
         )
     try:
         data = tomllib.loads(path.read_text())

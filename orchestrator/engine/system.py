@@ -172,6 +172,13 @@ def _initial_values(element: Any, sim: str, problems: list[str]) -> dict[str, An
     return values
 
 
+def build_hint(fmu_dirs: tuple[Path, ...]) -> str:
+    """How to build the FMUs into the folder that is searched (the first of ``fmu_dirs``)."""
+    if not fmu_dirs:
+        return "run `python build_fmus.py` to build the suite's FMUs"
+    return f"run `python build_fmus.py --dest {fmu_dirs[0]}` to build the suite's FMUs there"
+
+
 def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System:
     """Read an OspSystemStructure.xml; FMU sources are looked up beside it, then in ``fmu_dirs``.
 
@@ -201,7 +208,7 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
             looked = ", ".join(str(d) for d in (path.parent, *fmu_dirs))
             problems.append(
                 f"simulator {name}: FMU {source} not found (looked in {looked}); "
-                "run `python build_fmus.py` to build the suite's FMUs"
+                f"{build_hint(fmu_dirs)}"
             )
             reported.add(name)
             continue
@@ -396,6 +403,8 @@ def read_ssp(path: Path | str, unpack_dir: Path | None = None) -> System:
 def read_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System:
     """An OspSystemStructure.xml, or an SSP system (``.ssp``, ``.ssd`` or a folder)."""
     p = Path(path)
+    if not p.exists():
+        raise SystemError(p, [f"no such file: {p}"])
     if p.suffix in (".ssp", ".ssd") or (p.is_dir() and (p / "SystemStructure.ssd").is_file()):
         return read_ssp(p)
     return read_osp_system(p, fmu_dirs)

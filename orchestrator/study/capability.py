@@ -52,6 +52,7 @@ from ..engine.scenario import (
     BUILTIN_PREFIX,
     DEFAULT_SYSTEM,
     ScenarioError,
+    UsageError,
     builtin_scenarios,
     load_scenario,
     system_file,
@@ -214,7 +215,7 @@ def static_capability(directions: int, plant: Mapping[str, Any] | None = None) -
     if proc.returncode != 0:
         lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
         message = lines[-1].split("error: ", 1)[-1] if lines else f"exit {proc.returncode}"
-        raise ScenarioError("capability (static analysis)", [("", message)])
+        raise UsageError("capability, static analysis", [("", message)])
     data = json.loads(proc.stdout)
     rows = []
     for row in data["limits"]:
@@ -568,7 +569,7 @@ def run_capability(
     started = time.perf_counter()
     problems = options.problems()
     if problems:
-        raise ScenarioError("capability", problems)
+        raise UsageError("capability options", problems)
     out = Path(out)
     _check_trial(trial_scenario(options, options.directions_deg[0], "A", 1.0))
     static = static_capability(options.directions, _plant_values(options))
@@ -613,7 +614,7 @@ def _check_trial(data: dict[str, Any]) -> None:
         try:
             load_scenario(probe)
         except ScenarioError as err:
-            raise ScenarioError("capability (a trial's scenario)", err.problems) from None
+            raise UsageError("capability, a trial's scenario", err.problems) from None
 
 
 def _limits(

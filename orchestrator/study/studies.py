@@ -52,7 +52,8 @@ def table_two(rows: pd.DataFrame, key: str = "controller.mass_error") -> pd.Data
                 "success_rate_by_error": rate.to_dict(),
             }
         )
-    return pd.DataFrame(out)
+    columns = ["variant", "worst_tolerated", "cases", "seeds", "success_rate_by_error"]
+    return pd.DataFrame(out, columns=columns)  # no completed case: no row, the same columns
 
 
 DIRECTION_KEY = "plant.sea_rotation"

@@ -53,7 +53,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..engine.master import UNPACK_DIR_ENV
-from ..engine.scenario import FMU_DIR_ENV, ScenarioError, load_scenario
+from ..engine.scenario import FMU_DIR_ENV, ScenarioError, UsageError, load_scenario
 from .metrics import Metrics
 from .shipping import Shipment, shipment_for, to_cluster, unpack
 from .studies import (  # the analyses of the built-in studies (re-exported: their old home)
@@ -246,7 +246,7 @@ def load_sweep(source: str | Path, overrides: dict[str, Any] | None = None) -> S
     if fixed:
         problems = _check_overrides(fixed, grid, [v["scenario"] for v in variants])
         if problems:
-            raise ScenarioError("--set", problems)
+            raise UsageError("--set", problems)
     combos: list[dict[str, Any]] = [{}]
     for key, values in grid.items():
         combos = [{**c, key: v} for c in combos for v in values]
