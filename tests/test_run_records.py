@@ -67,3 +67,19 @@ def test_a_run_folder_is_never_mixed_with_another_run(fmu_dir: Path, tmp_path: P
     assert refused.returncode == 2
     assert "not a run folder" in refused.stderr
     assert (other / "thesis.tex").read_text() == "keep me"
+
+
+@pytest.mark.fmu
+def test_every_recorded_column_has_its_unit_beside_it(fmu_dir: Path, tmp_path: Path) -> None:
+    import pandas as pd  # noqa: PLC0415
+
+    out = tmp_path / "run"
+    args = ("-q", "run", "paper-a", "--duration", "1", "--no-plots", "--out", str(out))
+    assert run_cli(fmu_dir, *args).returncode == 0
+    signals = pd.read_csv(out / "signals.csv")
+    units = pd.read_csv(out / "signals.units.csv", index_col="column", keep_default_na=False)
+    assert list(units.index) == list(signals.columns)
+    assert units.loc["time", "unit"] == "s"
+    assert units.loc["plant.pose.x", "unit"] == "m"
+    assert units.loc["plant.pose.psi", "unit"] == "rad"
+    assert units.loc["plant.pose.x", "description"]

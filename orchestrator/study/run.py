@@ -28,7 +28,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..engine.master import Execution, Interrupted, SimulationError
-from ..engine.recording import Recorder
+from ..engine.recording import Recorder, units_of
 from ..engine.scenario import Scenario, load_scenario, start_values
 from .metrics import Metrics, compute_metrics
 from .metrics import columns_read as metrics_columns
@@ -212,7 +212,12 @@ def run_scenario(
         start_values(scenario),
         scenario.steps,
     )
-    recorder = Recorder(run_dir / "signals.csv", scenario.record, scenario.record_every)
+    recorder = Recorder(
+        run_dir / "signals.csv",
+        scenario.record,
+        scenario.record_every,
+        units=units_of(scenario.system, scenario.record),
+    )
     execution.add_observer(recorder)
     for event in scenario.events:
         execution.add_event(event)
