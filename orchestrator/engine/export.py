@@ -211,7 +211,9 @@ _README = """# {title}
 
 Exported by `vereniki-cosim export {name}` from the Vereniki co-simulation suite: the
 scenario's system ({instances}), its start values, {duration} s at a step of {step} s.
-Every file here runs without the suite installed; the FMUs need a Python 3 with {needs}.
+The FMUs and both system files run in libcosim and ecos without the suite installed, and each
+FMU alone in FMPy; the FMUs need a Python 3 with {needs}. The whole system in FMPy needs a
+co-simulation master: the suite's, `vereniki-cosim run vereniki.ssp` (below).
 
 | file | what |
 |---|---|
@@ -223,9 +225,24 @@ Every file here runs without the suite installed; the FMUs need a Python 3 with 
 
 ```python
 from libcosimpy.CosimExecution import CosimExecution
-execution = CosimExecution.from_osp_config_file("OspSystemStructure.xml")   # or:
-execution = CosimExecution.from_ssp_file("vereniki.ssp", {step_ns})      # step in ns
-execution.simulate_until({end_ns})
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+
+log_output_level(CosimLogLevel.WARNING)  # libcosim's default level logs every step
+execution = CosimExecution.from_osp_config_file("OspSystemStructure.xml")  # or:
+# execution = CosimExecution.from_ssp_file("vereniki.ssp", {step_ns})  # step in ns
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+plant = next(s.index for s in execution.slave_infos() if s.name.decode() == "plant")
+refs = {{v.name.decode(): v.reference for v in execution.slave_variables(plant)}}
+names = ["pose.x", "pose.y", "pose.psi"]
+with open("pose.csv", "w") as f:  # the plant's true pose at every step
+    f.write("time," + ",".join(names) + "\\n")
+    for _ in range({steps}):
+        execution.step(1)
+        t = execution.status().current_time / 1e9
+        values = observer.last_real_values(plant, [refs[n] for n in names])
+        f.write(f"{{t}}," + ",".join(map(str, values)) + "\\n")
 ```
 
 libcosim's fixed-step algorithm steps every FMU and then transfers the values (Jacobi): one
@@ -255,8 +272,10 @@ FMUs' log for errors.
 
 ## FMPy
 
-Each FMU alone: `fmpy simulate VerenikiPlant.fmu --stop-time {duration}`. The whole system:
-the suite's master, `vereniki-cosim run vereniki.ssp` (or `OspSystemStructure.xml`).
+Each FMU alone: `fmpy simulate VerenikiPlant.fmu --stop-time {duration}`. The whole system,
+with this folder's start values and duration: the suite's master (on fmpy),
+`vereniki-cosim run vereniki.ssp` (or `vereniki-cosim run OspSystemStructure.xml`), which
+leaves a run folder with the signals, metrics and a report.
 
 ## Hosts that are not Python
 
@@ -331,7 +350,6 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
             step=scenario.step,
             instances=", ".join(s.name for s in scenario.system.simulators),
             step_ns=round(scenario.step * 1e9),
-            end_ns=round(scenario.duration * 1e9),
             steps=scenario.macro_steps,
             stop_cli=scenario.duration + scenario.step / 2,
             events_row="| `scenario.json` | the timed events, as a libcosim scenario |\n"

@@ -209,6 +209,44 @@ def system_file(key: str, base: Path) -> Path:
     return base / key
 
 
+SYSTEM_SUFFIXES = (".xml", ".ssp", ".ssd")
+"""A file :func:`load_scenario` runs as a system file (an exported OspSystemStructure.xml or
+SSP), not as a scenario."""
+
+
+def _is_system_file(path: Path) -> bool:
+    return path.suffix in SYSTEM_SUFFIXES or (path / "SystemStructure.ssd").is_file()
+
+
+def _system_as_scenario(path: Path) -> dict[str, Any]:
+    """A system file run as it stands (what ``vereniki-cosim export`` wrote): its start values
+    (InitialValues, the SSP's first ParameterSet) as they are, its end time (the SSP's
+    DefaultExperiment, OSP's EndTime) as the duration, the target and the seed read back from
+    the controller's ``reference.*``, the allocator's ``tul.radius`` and the plant's ``seed``
+    where the system sets them (the scenario would otherwise reset them to its defaults)."""
+    try:
+        system = read_system(path, (DEFAULT_FMU_DIR,))
+    except SystemError as err:
+        raise ScenarioError(str(path), [("system", p) for p in err.problems]) from None
+    values = {sim.name: sim.initial_values for sim in system.simulators}
+    data: dict[str, Any] = {"title": f"the system file {path.name}", "system": str(path.resolve())}
+    if system.end_time is not None:
+        data["duration"] = system.end_time - system.start_time
+    reference = values.get("controller", {}) or values.get("allocator", {})
+    target = {
+        a: float(reference[f"reference.{a}"])
+        for a in ("x", "y", "psi")
+        if f"reference.{a}" in reference
+    }
+    if "tul.radius" in values.get("allocator", {}):
+        target["radius"] = float(values["allocator"]["tul.radius"])
+    if target:
+        data["target"] = target
+    if "seed" in values.get("plant", {}):
+        data["seed"] = int(values["plant"]["seed"])
+    return data
+
+
 def load_scenario(
     source: str | Path,
     fmu_dirs: tuple[Path, ...] = (DEFAULT_FMU_DIR,),
@@ -227,17 +265,20 @@ def load_scenario(
     builtins = builtin_scenarios()
     path = builtins.get(str(source)) or Path(source)
     name = path.stem
-    if not path.is_file():
+    if _is_system_file(path):
+        data = _system_as_scenario(path)
+    elif not path.is_file():
         known = ", ".join(builtins)
         close = difflib.get_close_matches(str(source), list(builtins), n=3)
         hint = f"; did you mean {', '.join(close)}?" if close else ""
         raise ScenarioError(
             str(source), [("", f"no such file or built-in scenario{hint} (built-in: {known})")]
         )
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ScenarioError(str(path), [("", f"not valid TOML: {err}")]) from None
+    else:
+        try:
+            data = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            raise ScenarioError(str(path), [("", f"not valid TOML: {err}")]) from None
     for key, value in (overrides or {}).items():
         if key in ("duration", "step", "algorithm", "seed"):
             data[key] = value
@@ -296,7 +337,11 @@ def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
 
     duration: Any = data.get("duration")
     step: Any = data.get("step", system.base_step)
-    if not (_number(duration) and duration > 0):
+    if duration is None:
+        problems.append(
+            ("duration", "missing: give the run's length [s] (the command line: --duration)")
+        )
+    elif not (_number(duration) and duration > 0):
         problems.append(("duration", f"must be a number > 0 [s], not {duration!r}"))
         duration = None
     if not (_number(step) and step > 0):
