@@ -30,7 +30,7 @@ from .engine.scenario import (
 from .study.report import TableOneRow, format_table_one_extended, write_table_one
 from .study.run import RunError, run_scenario
 from .study.studies import STUDIES
-from .study.sweep import load_sweep, run_sweep
+from .study.sweep import check_cases, load_sweep, run_sweep
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -221,6 +221,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _check_workers(args)
     sweep = load_sweep(args.sweep, overrides=_overrides(args.set or [], None))
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
+    if args.dry_run:
+        check_cases(sweep)  # every case through the scenario loader: the mistakes, all at once
+        variants = len({c.variant for c in sweep.cases})
+        print(
+            f"{sweep.name}: {len(sweep.cases)} cases ({variants} variants × "
+            f"{len(sweep.cases) // max(variants, 1)} grid points and seeds), every one loads; "
+            f"nothing run (it would write {out / 'cases.csv'})"
+        )
+        return 0
     rows = run_sweep(
         sweep,
         out,
@@ -477,6 +486,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     p.add_argument("--out", type=Path, help="folder of cases.csv (default runs/sweep-<name>)")
     p.add_argument("--serial", action="store_true", help="no Dask: one case after another")
+    p.add_argument(
+        "--dry-run", action="store_true", help="check every case and print the count; run nothing"
+    )
     p.add_argument(
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
     )
