@@ -575,6 +575,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunError as err:
         print(f"run failed: {err}", file=sys.stderr)
         return 1
+    except OSError as err:  # a path given (--out, a folder variable) that cannot be used
+        where = " -> ".join(str(f) for f in (err.filename, err.filename2) if f is not None)
+        print(f"error: {err.strerror or err}{f': {where}' if where else ''}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as err:
         print(str(err) or "interrupted", file=sys.stderr)
         return 130

@@ -160,3 +160,38 @@ def test_the_cli_gives_a_result_or_one_message(
     assert "Traceback" not in stderr, (argv, stderr)
     if code == 2:
         assert stderr.strip(), argv
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize(
+    ("args", "env", "expected"),
+    [
+        (["export", "paper-a", "{file}"], {}, "File exists"),
+        (["compare", "--out", "{file}"], {}, "Not a directory"),
+        (
+            ["-q", "run", "paper-a", "--duration", "1", "--out", "{tmp}/r"],
+            {"VERENIKI_UNPACK_DIR": "{file}/sub"},
+            "Not a directory",
+        ),
+        (["sweep", "{tmp}/bad.toml"], {}, "not valid TOML"),
+    ],
+)
+def test_a_path_that_cannot_be_used_is_one_message(
+    args: list[str], env: dict[str, str], expected: str, fmu_dir: Path, tmp_path: Path
+) -> None:
+    import os  # noqa: PLC0415
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    (tmp_path / "afile").write_text("not a folder")
+    (tmp_path / "bad.toml").write_text("title = \n")
+    fill = {"file": str(tmp_path / "afile"), "tmp": str(tmp_path)}
+    argv = [a.format(**fill) for a in args]
+    environ = {**os.environ, "VERENIKI_FMU_DIR": str(fmu_dir)}
+    environ.update({k: v.format(**fill) for k, v in env.items()})
+    proc = subprocess.run(
+        [sys.executable, "-m", "orchestrator", *argv],
+        env=environ, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    _one_message(proc.returncode, proc.stderr)
+    assert expected in proc.stderr

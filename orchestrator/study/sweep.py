@@ -221,7 +221,10 @@ def load_sweep(source: str | Path, overrides: dict[str, Any] | None = None) -> S
             str(source),
             [("", f"no such file or built-in sweep (built-in: {', '.join(builtin_sweeps())})")],
         )
-    data = tomllib.loads(path.read_text())
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ScenarioError(str(path), [("", f"not valid TOML: {err}")], kind="sweep") from None
     problems = [(k, "unknown key") for k in data if k not in _TOP]
     seeds = data.get("seeds", [1])
     if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) for s in seeds)):
