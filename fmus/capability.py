@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -51,8 +52,10 @@ def static_table(
     start = time.perf_counter()
     rows = []
     for case in cases:
+        near = None  # each direction's bisection bracketed by its neighbour's limit
         for degrees in directions_deg:
-            limit = static_limit(params, math.radians(degrees), case, tolerance)
+            limit = static_limit(params, math.radians(degrees), case, tolerance, near)
+            near = limit.wind_speed
             forces = limit.forces.reshape(3, 2)
             rows.append(
                 {
@@ -127,9 +130,17 @@ def main(argv: list[str] | None = None) -> int:
         table = static_table(degrees, cases, plant)
     except (ValueError, ParameterError) as err:
         parser.error(str(err))
-    if args.json:
+    try:
+        _print(table, args.json, degrees, cases)
+    except BrokenPipeError:  # `python -m fmus.capability | head`: the reader left
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
+def _print(table: dict[str, Any], as_json: bool, degrees: list[float], cases: list[str]) -> None:
+    if as_json:
         print(json.dumps(table))
-        return 0
+        return
     limits = {(r["case"], r["from_deg"]): r["wind_speed"] for r in table["limits"]}
     print(
         f"static capability, {len(degrees)} directions x {len(cases)} cases "
@@ -143,7 +154,6 @@ def main(argv: list[str] | None = None) -> int:
     if failures:
         speed, case, d = min((limits[(c, d)], c, d) for c in failures for d in degrees)
         print(f"\nworst single failure: jet {case} lost, sea from {d:g}°: {speed:.2f} m/s")
-    return 0
 
 
 if __name__ == "__main__":

@@ -237,11 +237,19 @@ class StaticLimit:
 
 
 def static_limit(
-    params: PlantParams, from_direction: float, case: str = "intact", tolerance: float = 0.01
+    params: PlantParams,
+    from_direction: float,
+    case: str = "intact",
+    tolerance: float = 0.01,
+    near: float | None = None,
 ) -> StaticLimit:
     """The largest mean wind speed [m/s] from ``from_direction`` [rad] whose mean load the jets
     left in ``case`` can balance, to ``tolerance`` [m/s] (bisection; u grows with U; each
-    utilisation warm-started from the last one's forces)."""
+    utilisation warm-started from the last one's forces).
+
+    ``near`` (the limit of a neighbouring direction: the limit is continuous in direction) first
+    tries the bracket ``near`` ± 0.5 m/s: two solves that, when they bracket the limit, save
+    five halvings of the whole range; the answer is within ``tolerance`` of the limit either way."""
     available = available_jets(case)
     B = control_matrix(params.d_AG, params.d_DG, params.d_DC)
 
@@ -264,6 +272,14 @@ def static_limit(
     u_low, f_low = load_use(low)
     if u_low > 1.0:  # the current alone is too much
         return StaticLimit(from_direction, case, 0.0, u_low, f_low)
+    if near is not None and 0.5 < near < _U_MAX - 0.5:
+        u_a, f_a = load_use(near - 0.5)
+        if u_a <= 1.0:
+            low, u_low, f_low = near - 0.5, u_a, f_a
+            if load_use(near + 0.5)[0] > 1.0:
+                high = near + 0.5
+        else:
+            high = near - 0.5
     while high - low > tolerance:
         middle = 0.5 * (low + high)
         u_mid, f_mid = load_use(middle)

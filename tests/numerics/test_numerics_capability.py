@@ -179,3 +179,15 @@ def test_the_limit_is_continuous_in_direction(case: str) -> None:
 def test_an_unknown_failure_case_is_refused_naming_the_cases() -> None:
     with pytest.raises(ValueError, match=r"unknown failure case 'D': one of intact, A, B, C"):
         cap.available_jets("D")
+
+
+@pytest.mark.parametrize("near", [None, 12.0, 12.4, 3.0, 20.0, 24.2])
+def test_a_neighbours_limit_brackets_the_bisection_without_changing_its_answer(
+    near: float | None,
+) -> None:
+    """Right, wrong or absent, the hint gives the limit to the tolerance."""
+    params = PlantParams()
+    plain = cap.static_limit(params, math.radians(140.0), "A")
+    hinted = cap.static_limit(params, math.radians(140.0), "A", near=near)
+    assert abs(hinted.wind_speed - plain.wind_speed) <= 0.01
+    assert hinted.utilisation <= 1.0
