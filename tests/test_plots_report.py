@@ -102,7 +102,8 @@ def test_each_plot_writes_a_png_and_leaks_no_figure(plot, run: pd.DataFrame, tmp
 
 def test_plot_all_writes_the_four_figures(run: pd.DataFrame, tmp_path: Path) -> None:
     paths = plot_all(run, tmp_path, radius=5.0, run_label="synthetic")
-    assert [p.name for p in paths] == ["track.png", "thrusts.png", "heading.png", "environment.png"]
+    four = ["track.png", "thrusts.png", "heading.png", "environment.png"]
+    assert [p.name for p in paths if p.name in four] == four  # the DP figures: test_dp_plots
     for p in paths:
         _assert_png(p)
     assert plt.get_fignums() == []
@@ -116,7 +117,10 @@ def test_plot_all_skips_figures_whose_columns_are_absent(
     )
     with caplog.at_level(logging.WARNING, logger="orchestrator.study.plots"):
         paths = plot_all(fewer, tmp_path)
-    assert [p.name for p in paths] == ["track.png", "heading.png"]
+    assert [p.name for p in paths if not p.name.startswith(("jet_", "energy", "forces"))] == [
+        "track.png",
+        "heading.png",
+    ]
     assert not (tmp_path / "environment.png").exists()
     assert "environment.png" in caplog.text
     assert "plant.tau_env.Fx" in caplog.text

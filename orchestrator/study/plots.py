@@ -419,8 +419,11 @@ def plot_environment(
 
 def columns_read() -> tuple[str, ...]:
     """Every column :func:`plot_all` may read."""
+    from . import dp_plots  # noqa: PLC0415 - it builds on this module
+
     jets = [f"plant.{name}.{j}" for name in ("jet_thrust", "jet_ok") for j in JETS]
     return (
+        *dp_plots.columns_read(),
         TIME_COLUMN,
         "plant.pose.x",
         "plant.pose.y",
@@ -446,19 +449,28 @@ def plot_all(
     thrust_max: float = 20_000.0,
     run_label: str | None = None,
     dpi: int = DPI,
+    observer: bool = False,
 ) -> list[Path]:
-    """Write ``track.png``, ``thrusts.png``, ``heading.png``, ``environment.png`` into ``out_dir``.
+    """Write ``track.png``, ``thrusts.png``, ``jet_angles.png``, ``heading.png``,
+    ``environment.png``, ``energy.png``, ``forces.png`` and, with the ``observer`` on,
+    ``estimate.png`` into ``out_dir``.
 
     A figure whose required columns were not recorded is skipped with a logged warning; the
     list holds the files written, in that order.
     """
+    from . import dp_plots  # noqa: PLC0415 - it builds on this module
+
     out = Path(out_dir)
     common: dict[str, Any] = {"run_label": run_label, "dpi": dpi}
     figures: Sequence[tuple[str, Callable[..., Path], dict[str, Any]]] = (
         ("track.png", plot_track, {"target": target, "radius": radius}),
         ("thrusts.png", plot_thrusts, {"thrust_max": thrust_max}),
+        ("jet_angles.png", dp_plots.plot_jet_angles, {}),
         ("heading.png", plot_heading, {"target": target, "radius": radius}),
         ("environment.png", plot_environment, {}),
+        ("energy.png", dp_plots.plot_energy, {}),
+        ("forces.png", dp_plots.plot_forces, {}),
+        *((("estimate.png", dp_plots.plot_estimate, {}),) if observer else ()),
     )
     written: list[Path] = []
     for name, func, options in figures:

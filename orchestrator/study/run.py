@@ -275,6 +275,7 @@ def run_scenario(
             radius=scenario.radius,
             thrust_max=thrust_max,
             run_label=scenario.name,
+            observer=bool(scenario.parameters.get("controller", {}).get("observer")),
         )
     summary = {
         "scenario": scenario.name,
