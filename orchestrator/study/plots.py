@@ -157,17 +157,19 @@ def plot_track(
     title: str | None = None,
     run_label: str | None = None,
     dpi: int = DPI,
+    outline: Sequence[tuple[float, float]] | None = None,
 ) -> Path:
-    """The x–y track of the true position, the target circle, start and target (Fig. 7/8).
+    """The track of the true position, the target circle, start and target (Fig. 7/8).
 
     Needs ``plant.pose.x``, ``plant.pose.y``; draws ``plant.pose_meas.x/y`` (lighter dots) when
-    recorded and ``show_measured``, and time labels along the track when ``time`` is there.
-    x of {I} is horizontal, y vertical, equal scales.
+    recorded and ``show_measured``, time labels along the track when ``time`` is there, the
+    platform's ``outline`` at its heading at those marks, and the sea's directions as arrows.
+    North up (x of {I} vertical), east to the right (y horizontal), equal scales.
     """
     require_columns(df, TRACK_COLUMNS, "plot_track")
     fig = _figure(7.0, 7.0)
     ax = fig.add_subplot()
-    _draw_track(ax, df, target, radius, show_measured)
+    _draw_track(ax, df, target, radius, show_measured, outline)
     ax.set_aspect("equal", adjustable="datalim")
     _readable_dots(ax.legend(loc="best", fontsize="small", framealpha=0.9))
     _title(fig, "Track of the platform (true position, {I} frame)", title, run_label)
@@ -182,20 +184,33 @@ def _readable_dots(legend: Legend) -> None:
             handle.set_alpha(0.8)
 
 
+_SEA_ARROWS = (
+    ("plant.sea.wind_direction", "wind", "tab:purple"),
+    ("plant.sea.current_direction", "current", "tab:cyan"),
+    ("plant.sea.wave_direction", "waves", "tab:brown"),
+)
+
+
 def _draw_track(
     ax: Axes,
     df: pd.DataFrame,
     target: tuple[float, float, float],
     radius: float,
     show_measured: bool,
+    outline: Sequence[tuple[float, float]] | None = None,
 ) -> None:
-    """Draw a run's track on ``ax`` (:func:`plot_track`'s content, without aspect or legend)."""
-    x, y = _series(df, "plant.pose.x"), _series(df, "plant.pose.y")
+    """Draw a run's track on ``ax`` (:func:`plot_track`'s content, without aspect or legend).
+
+    North up, east to the right: x of {I} (north) is vertical, y (east) horizontal. With
+    ``outline`` (the platform's corners in {B} [m]) the platform is drawn at its heading at the
+    track's time marks; with the sea's directions recorded, an arrow for each load shows where
+    it goes (its mean direction over the run)."""
+    north, east = _series(df, "plant.pose.x"), _series(df, "plant.pose.y")
     x_R, y_R = float(target[0]), float(target[1])
     if show_measured and {"plant.pose_meas.x", "plant.pose_meas.y"} <= set(df.columns):
         ax.scatter(
-            _series(df, "plant.pose_meas.x"),
             _series(df, "plant.pose_meas.y"),
+            _series(df, "plant.pose_meas.x"),
             s=3,
             color="0.6",
             alpha=0.35,
@@ -203,10 +218,10 @@ def _draw_track(
             label="measured position",
             zorder=1,
         )
-    ax.add_patch(Circle((x_R, y_R), radius, facecolor="tab:green", alpha=0.08, zorder=0))
+    ax.add_patch(Circle((y_R, x_R), radius, facecolor="tab:green", alpha=0.08, zorder=0))
     ax.add_patch(
         Circle(
-            (x_R, y_R),
+            (y_R, x_R),
             radius,
             fill=False,
             ls="--",
@@ -216,27 +231,69 @@ def _draw_track(
             zorder=2,
         )
     )
-    ax.plot(x, y, color="tab:blue", lw=1.8, label="true position", zorder=3)
+    ax.plot(east, north, color="tab:blue", lw=1.8, label="true position", zorder=3)
     if TIME_COLUMN in df.columns and len(df) > 1:
         t = _series(df, TIME_COLUMN)
-        marks = _time_marks(t, x, y)
-        ax.plot(x[marks], y[marks], "o", ms=3.5, color="tab:blue", zorder=4)
+        marks = _time_marks(t, north, east)
+        ax.plot(east[marks], north[marks], "o", ms=3.5, color="tab:blue", zorder=4)
         for k in marks:
             ax.annotate(
                 f"{t[k]:g} s",
-                (x[k], y[k]),
+                (east[k], north[k]),
                 xytext=(5, -10),
                 textcoords="offset points",
                 fontsize="small",
                 color="tab:blue",
             )
-    ax.plot(x[0], y[0], "o", ms=9, color="tab:orange", mec="k", label="start", zorder=5)
+        if outline is not None and "plant.pose.psi" in df.columns:
+            between = list(marks[1 : -1 : max(1, len(marks) // 3)])[:2]  # to scale: a few only
+            _draw_outlines(ax, df, [0, *between, len(df) - 1], outline)
+    ax.plot(east[0], north[0], "o", ms=9, color="tab:orange", mec="k", label="start", zorder=5)
     end = f"end (t = {_series(df, TIME_COLUMN)[-1]:g} s)" if TIME_COLUMN in df.columns else "end"
-    ax.plot(x[-1], y[-1], "s", ms=8, color="tab:red", mec="k", label=end, zorder=5)
-    ax.plot(x_R, y_R, "P", ms=11, color="tab:green", mec="k", label="target centre", zorder=5)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.plot(east[-1], north[-1], "s", ms=8, color="tab:red", mec="k", label=end, zorder=5)
+    ax.plot(y_R, x_R, "P", ms=11, color="tab:green", mec="k", label="target centre", zorder=5)
+    _draw_sea_arrows(ax, df)
+    ax.set_xlabel("E: y of {I} [m]")
+    ax.set_ylabel("N: x of {I} [m]")
     ax.grid(True, alpha=0.4)
+
+
+def _draw_outlines(
+    ax: Axes, df: pd.DataFrame, rows: Sequence[int], outline: Sequence[tuple[float, float]]
+) -> None:
+    """The platform's outline at its pose at ``rows``, its bow (the first corner) marked."""
+    corners = np.asarray(outline, dtype=np.float64)
+    north, east = _series(df, "plant.pose.x"), _series(df, "plant.pose.y")
+    psi = _series(df, "plant.pose.psi")
+    for n, k in enumerate(dict.fromkeys(rows)):
+        c, s = math.cos(psi[k]), math.sin(psi[k])
+        xs = north[k] + c * corners[:, 0] - s * corners[:, 1]
+        ys = east[k] + s * corners[:, 0] + c * corners[:, 1]
+        label = "platform to scale, bow ▲" if n == 0 else None
+        ax.fill(ys, xs, facecolor="none", edgecolor="0.45", lw=0.8, alpha=0.7, zorder=2,
+                label=label)  # fmt: skip
+        ax.plot(ys[0], xs[0], "^", ms=5, color="0.45", zorder=2)
+
+
+def _draw_sea_arrows(ax: Axes, df: pd.DataFrame) -> None:
+    """An arrow per recorded load, pointing where it pushes (its direction toward, in {I}),
+    labelled with where it comes from, in the axes' upper left corner."""
+    drawn = 0
+    for column, name, colour in _SEA_ARROWS:
+        if column not in df.columns:
+            continue
+        angle = _series(df, column)
+        mean = math.atan2(float(np.mean(np.sin(angle))), float(np.mean(np.cos(angle))))
+        dx, dy = 0.06 * math.sin(mean), 0.06 * math.cos(mean)  # east, north on the screen
+        x0, y0 = 0.08 + 0.13 * drawn, 0.9
+        ax.annotate(
+            "", xy=(x0 + dx, y0 + dy), xytext=(x0 - dx, y0 - dy), xycoords="axes fraction",
+            arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.8},
+        )  # fmt: skip
+        ax.text(x0, y0 - 0.09, f"{name} from\n{math.degrees(mean + math.pi) % 360:.0f}°",
+                transform=ax.transAxes, ha="center", va="top", fontsize="x-small",
+                color=colour)  # fmt: skip
+        drawn += 1
 
 
 def plot_thrusts(
@@ -437,6 +494,7 @@ def columns_read() -> tuple[str, ...]:
         "plant.tau_env.Fx",
         "plant.tau_env.Fy",
         "plant.tau_env.Nz",
+        *(column for column, _, _ in _SEA_ARROWS),
     )
 
 
@@ -450,6 +508,7 @@ def plot_all(
     run_label: str | None = None,
     dpi: int = DPI,
     observer: bool = False,
+    outline: Sequence[tuple[float, float]] | None = None,
 ) -> list[Path]:
     """Write ``track.png``, ``thrusts.png``, ``jet_angles.png``, ``heading.png``,
     ``environment.png``, ``energy.png``, ``forces.png`` and, with the ``observer`` on,
@@ -463,7 +522,7 @@ def plot_all(
     out = Path(out_dir)
     common: dict[str, Any] = {"run_label": run_label, "dpi": dpi}
     figures: Sequence[tuple[str, Callable[..., Path], dict[str, Any]]] = (
-        ("track.png", plot_track, {"target": target, "radius": radius}),
+        ("track.png", plot_track, {"target": target, "radius": radius, "outline": outline}),
         ("thrusts.png", plot_thrusts, {"thrust_max": thrust_max}),
         ("jet_angles.png", dp_plots.plot_jet_angles, {}),
         ("heading.png", plot_heading, {"target": target, "radius": radius}),

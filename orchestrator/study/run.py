@@ -17,6 +17,7 @@ import datetime
 import functools
 import json
 import logging
+import math
 import subprocess
 import time
 from collections.abc import Callable
@@ -100,6 +101,20 @@ def software() -> dict[str, str | None]:
         except (OSError, subprocess.SubprocessError):
             commit = None
     return {"package": "vereniki-cosim", "version": package, "git_commit": commit}
+
+
+def _outline(scenario: Scenario) -> tuple[tuple[float, float], ...] | None:
+    """The platform's corners in {B} [m] for the track (the columns A, B, C, A at the bow),
+    from the plant's ``d_AG``, ``d_DG``, ``d_DC``; None for a plant without them."""
+    try:
+        d_AG, d_DG, d_DC = (
+            _start(scenario, "plant", v, math.nan) for v in ("d_AG", "d_DG", "d_DC")
+        )
+    except (TypeError, ValueError):
+        return None
+    if any(math.isnan(d) for d in (d_AG, d_DG, d_DC)):
+        return None
+    return ((d_AG, 0.0), (-d_DG, d_DC), (-d_DG, -d_DC))
 
 
 def _start(scenario: Scenario, inst: str, var: str, default: float) -> float:
@@ -276,6 +291,7 @@ def run_scenario(
             thrust_max=thrust_max,
             run_label=scenario.name,
             observer=bool(scenario.parameters.get("controller", {}).get("observer")),
+            outline=_outline(scenario),
         )
     summary = {
         "scenario": scenario.name,
