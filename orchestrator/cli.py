@@ -421,6 +421,15 @@ def _cmd_capability(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .study.animation import animate_run  # noqa: PLC0415 - matplotlib only when drawing
+
+    path = animate_run(args.run_dir, args.out, frames=args.frames, fps=args.fps)
+    if not args.quiet:
+        print(f"replay: {path}")
+    return 0
+
+
 def _add_set(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--set",
@@ -535,6 +544,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="folder (default runs/capability-<controller>)")
     _add_set(p)
     p.set_defaults(func=_cmd_capability)
+    p = sub.add_parser(
+        "animate", parents=[common], help="a top-view replay of a run folder as an animated GIF"
+    )
+    p.add_argument("run_dir", type=Path, help="a run folder (vereniki-cosim run … --out DIR)")
+    p.add_argument("--out", type=Path, help="the GIF (default RUN_DIR/replay.gif)")
+    p.add_argument("--frames", type=int, default=150, help="frames, evenly in time (default 150)")
+    p.add_argument("--fps", type=int, default=15, help="frames a second (default 15)")
+    p.set_defaults(func=_cmd_animate)
     sub.add_parser(
         "bench", help="time every engine on the same FMUs (benchmarks/bench.py; see its --help)"
     )

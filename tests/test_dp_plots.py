@@ -55,3 +55,25 @@ def test_the_estimate_is_drawn_only_with_the_observer(tmp_path: Path) -> None:
     assert {"jet_angles.png", "energy.png", "forces.png"} <= without
     assert "estimate.png" not in without
     assert with_observer - without == {"estimate.png"}
+
+
+@pytest.mark.fmu
+def test_animate_replays_a_run_as_a_gif(fmu_dir: Path, tmp_path: Path) -> None:
+    from PIL import Image  # noqa: PLC0415 - matplotlib's own dependency
+
+    from .conftest import run_cli  # noqa: PLC0415
+
+    run = tmp_path / "run"
+    args = ("-q", "run", "jet-failure", "--duration", "20", "--no-plots", "--out", str(run))
+    assert run_cli(fmu_dir, *args).returncode == 0
+    proc = run_cli(fmu_dir, "animate", str(run), "--frames", "12", "--out", str(tmp_path / "r.gif"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    with Image.open(tmp_path / "r.gif") as gif:
+        assert gif.n_frames == 12
+        first = gif.convert("RGB").tobytes()
+        gif.seek(11)
+        assert gif.convert("RGB").tobytes() != first  # it moves
+    empty = run_cli(fmu_dir, "animate", str(tmp_path))
+    assert empty.returncode == 2
+    assert "not a run folder" in empty.stderr
+    assert "Traceback" not in empty.stderr

@@ -216,6 +216,8 @@ def run_scenario(
         "status": "running",
         "started": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "software": software(),
+        "outline": _outline(scenario),  # the platform's corners in {B} [m], for the replay
+        "thrust_max": _start(scenario, "plant", "thrust_max", _THRUST_MAX_DEFAULT),
     }
     _write_json(run_dir / "run.json", record)
 
