@@ -1,4 +1,5 @@
-"""``vereniki-cosim`` (also ``python -m orchestrator``): build, list, run, compare.
+"""``vereniki-cosim`` (also ``python -m orchestrator``): build, list, run, compare, export,
+host-env, sweep, capability, animate, bench — the suite's commands.
 
 Exit status: 0 on success, 1 when a run fails, 2 for a user mistake (bad scenario or options).
 A user mistake prints one message listing every problem, never a traceback.
@@ -30,7 +31,7 @@ from .engine.scenario import (
 from .study.report import TableOneRow, format_table_one_extended, write_table_one
 from .study.run import RunError, run_scenario
 from .study.studies import STUDIES
-from .study.sweep import check_cases, load_sweep, run_sweep
+from .study.sweep import builtin_sweeps, check_cases, load_sweep, run_sweep
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -85,9 +86,12 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    for name, path in builtin_scenarios().items():
-        title = tomllib.loads(path.read_text()).get("title", "")
-        print(f"{name:22s} {title}")
+    """The built-in scenarios (for ``run``, ``export``) and sweeps (for ``sweep``)."""
+    for heading, files in (("scenarios", builtin_scenarios()), ("sweeps", builtin_sweeps())):
+        print(f"{heading} (built-in):")
+        for name, path in files.items():
+            title = tomllib.loads(path.read_text()).get("title", "")
+            print(f"  {name:22s} {title}")
     return 0
 
 
@@ -462,10 +466,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dest", type=Path, help="output folder (default build/fmus)")
     p.add_argument("--only", nargs="+", metavar="NAME", help="build only these FMUs")
     p.set_defaults(func=_cmd_build)
-    p = sub.add_parser("list", parents=[common], help="list the built-in scenarios")
+    p = sub.add_parser("list", parents=[common], help="list the built-in scenarios and sweeps")
     p.set_defaults(func=_cmd_list)
     p = sub.add_parser(
-        "run", parents=[common], help="run a scenario (a built-in name or a TOML file)"
+        "run",
+        parents=[common],
+        help="run a scenario (a built-in name, a TOML file or a system file)",
     )
     p.add_argument("scenario", help="built-in name (see `list`) or path to a .toml file")
     p.add_argument("--out", type=Path, help="run folder (default runs/<scenario>-<time>)")
@@ -490,7 +496,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_host_env)
     p = sub.add_parser("sweep", parents=[common], help="run a sweep of cases on Dask")
-    p.add_argument("sweep", help="built-in sweep name or path to a sweep .toml")
+    p.add_argument(
+        "sweep",
+        help=f"a built-in sweep ({', '.join(builtin_sweeps())}) or the path to a sweep .toml",
+    )
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     p.add_argument("--out", type=Path, help="folder of cases.csv (default runs/sweep-<name>)")
@@ -568,6 +577,11 @@ def _parser() -> argparse.ArgumentParser:
         "(default runs/compare-<time>)",
     )
     p.set_defaults(func=_cmd_compare)
+    for action in sub._choices_actions:  # each command's --help opens with its one line
+        command = sub.choices[action.dest]
+        if command.description is None and action.help:
+            command.description = action.help[0].upper() + action.help[1:] + "."
+    parser.description = "The Vereniki co-simulation suite. Commands: " + ", ".join(sub.choices)
     return parser
 
 

@@ -219,7 +219,11 @@ def test_cli_run_failure_keeps_signals_and_says_failed(fmu_dir: Path, tmp_path: 
 def test_cli_list_names_every_builtin(fmu_dir: Path) -> None:
     proc = _cli("list", fmus=fmu_dir)
     assert proc.returncode == 0
-    assert {line.split()[0] for line in proc.stdout.splitlines()} == EXPECTED
+    scenarios, sweeps = proc.stdout.split("sweeps (built-in):")
+    assert {line.split()[0] for line in scenarios.splitlines()[1:]} == EXPECTED
+    assert {"table2", "directions", "tul-a"} <= {
+        line.split()[0] for line in sweeps.splitlines()[1:]
+    }
 
 
 def test_windows_past_a_shortened_run_are_skipped_or_cut(tmp_path: Path) -> None:
