@@ -37,12 +37,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--directions", type=int, help="fewer directions: a slice of the analysis, to scale up"
     )
+    parser.add_argument("--settle", type=float, help="[s] before the window (a shorter check)")
+    parser.add_argument("--window", type=float, help="[s] the assessment window")
+    parser.add_argument("--resolution", type=float, help="[m/s] of the bisection")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, help="the analysis folder (default: temporary)")
     args = parser.parse_args(argv)
     options = CapabilityOptions.full() if args.full else CapabilityOptions()
-    if args.directions is not None:
-        options = replace(options, directions=args.directions)
+    given = {
+        k: getattr(args, k)
+        for k in ("directions", "settle", "window", "resolution")
+        if getattr(args, k) is not None
+    }
+    options = replace(options, **given)
     with tempfile.TemporaryDirectory(prefix="vereniki_capability_") as tmp:
         out = args.out or Path(tmp) / "capability"
         if (out / "capability.csv").exists():

@@ -159,6 +159,8 @@ def _load(source: str | Path, overrides: dict[str, Any]) -> Scenario:
             k if k in _OPTIONS else f"parameters.{k}": _OPTIONS.get(k, f"--set {k}")
             for k in overrides
         }
+        if "plant.seed" in overrides:  # the plant's seed is the scenario's: checked as "seed"
+            labels["seed"] = "--set plant.seed"
         problems = [(labels.get(key, key), message) for key, message in err.problems]
         if all(key in labels for key, _ in err.problems):
             raise UsageError("the command line", problems) from None

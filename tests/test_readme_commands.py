@@ -82,6 +82,9 @@ def test_every_readme_command_runs(command: str, fmu_dir: Path, tmp_path: Path) 
     elif words[:2] == ["python", "build_fmus.py"]:
         argv = [sys.executable, "build_fmus.py", *words[2:], "--dest", str(tmp_path), "--only"]
         argv.append("VerenikiPlant")
+    elif words[:2] == ["python", "benchmarks/capability_bench.py"]:  # hours: one short direction
+        short = ["--directions", "1", "--settle", "10", "--window", "10", "--resolution", "8"]
+        argv = [sys.executable, *words[1:], *short]
     elif words[:3] == ["python", "-m", "fmus.docs"]:
         argv = [sys.executable, "-m", "fmus.docs", str(fmu_dir)]  # the built FMUs: no change
     elif words[:2] == ["python", "-m"]:

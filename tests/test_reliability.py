@@ -102,7 +102,6 @@ def test_faults_at_sea_are_survived(
 # (--set, instance, fragments the message must hold: the variable, its value, what is allowed)
 REFUSED_BY_AN_FMU = [
     ("paper-a", "plant.mass=-1.0", "plant", ["mass = -1.0", "must be a finite number > 0"]),
-    ("paper-a", "plant.seed=-5", "plant", ["seed = -5", "must be an integer >= 0"]),
     ("paper-a", "plant.wind.components=0", "plant", ["wind.components = 0", ">= 1 and <= 10000"]),
     (
         "paper-a",
@@ -146,11 +145,13 @@ REFUSED_BY_AN_FMU = [
         ["reference.x = 1e+200", "too large: the MPC's command overflows"],
     ),
 ]
-REFUSED_BY_THE_SCENARIO = [
-    ("plant.mass=nan", "parameters.plant.mass", "nan is not a valid Real value"),
-    ("controller.reference.x=inf", "parameters.controller.reference.x", "inf is not a valid"),
-    ("controller.variant=1.5", "parameters.controller.variant", "is Integer"),
-    ("plant.masss=1.0", "parameters.plant.masss", "has no variable 'masss'"),
+REFUSED_BY_THE_SCENARIO = [  # named by the option that gave them (the command line)
+    ("plant.mass=nan", "--set plant.mass", "nan is not a valid Real value"),
+    ("controller.reference.x=inf", "--set controller.reference.x", "inf is not a valid"),
+    ("controller.variant=1.5", "--set controller.variant", "is Integer"),
+    ("plant.masss=1.0", "--set plant.masss", "has no variable 'masss'"),
+    # the plant's seed is the scenario's seed: checked before the FMU sees it
+    ("plant.seed=-5", "--set plant.seed", "must be an integer in [0, 2^31)"),
 ]
 
 

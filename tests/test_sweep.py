@@ -282,7 +282,7 @@ def test_a_bad_set_is_one_error_and_exit_2(
     code = main(["sweep", str(path), "--out", str(out), *(a for b in bad for a in ("--set", b))])
     assert code == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: scenario --set: 4 problem(s)")
+    assert err.startswith("error: --set: 4 problem(s)")
     assert "plant.foo: plant (VerenikiPlant) has no variable 'foo'" in err
     assert "plant.sea_rotation: plant.sea_rotation is Real" in err
     assert "controller.mass_error: is a grid key" in err
