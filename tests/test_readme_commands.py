@@ -42,7 +42,10 @@ def _commands() -> list[str]:
 
 
 def _bench(rest: list[str]) -> list[str]:
+    """The bench at 5 s per scenario, once, its long defaults (a 600 s run, growth to 1 h) off."""
     rest = [re.sub(r"=\d+$", "=5", w) for w in rest]  # NAME=SECONDS: 5 s
+    rest += [] if "--scenarios" in rest else ["--scenarios", "paper-b=5"]
+    rest += [] if "--growth" in rest else ["--growth"]  # no durations: no growth table
     return ["bench", *rest, "--repeat", "1", *([] if "--mpc" in rest else ["--mpc", "5"])]
 
 
