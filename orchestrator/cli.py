@@ -214,7 +214,10 @@ def _cmd_host_env(args: argparse.Namespace) -> int:
 
 
 def _check_workers(args: argparse.Namespace) -> None:
-    """``--workers`` is a count of processes: at least 1 (omitted: one per core)."""
+    """``--workers`` is a count of processes: at least 1 (omitted: one per core); with a
+    ``--scheduler``, say that the command connects (it may wait for it)."""
+    if args.scheduler and not args.quiet:
+        print(f"connecting to the Dask scheduler at {args.scheduler} …", file=sys.stderr)
     if args.workers is not None and args.workers < 1:
         raise UsageError(
             "--workers", [(str(args.workers), "must be at least 1 (omit it: one per core)")]

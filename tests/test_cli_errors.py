@@ -195,3 +195,19 @@ def test_a_path_that_cannot_be_used_is_one_message(
     )  # fmt: skip
     _one_message(proc.returncode, proc.stderr)
     assert expected in proc.stderr
+
+
+def test_a_scheduler_without_workers_is_a_message_not_a_hang(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from dask.distributed import LocalCluster  # noqa: PLC0415
+
+    from orchestrator.engine.scenario import UsageError  # noqa: PLC0415
+    from orchestrator.study import sweep  # noqa: PLC0415
+
+    monkeypatch.setattr(sweep, "WORKER_WAIT_S", 1.0)
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        address = cluster.scheduler_address
+        with pytest.raises(UsageError, match="has no worker after 1 s: start one with"):  # noqa: SIM117
+            with sweep.dask_client(address, None):
+                pytest.fail("the work would wait for ever")

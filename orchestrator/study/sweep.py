@@ -532,6 +532,10 @@ def _run_on_dask(
             record(future.result())
 
 
+WORKER_WAIT_S = 60.0
+"""[s] a cluster given by ``--scheduler`` has to show a worker before the work is sent."""
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     """A Dask client of the cluster at ``scheduler``, or of a ``LocalCluster`` of ``workers``
@@ -557,6 +561,15 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
             signal.signal(signal.SIGINT, previous)
     client = Client(scheduler or cluster)
     try:
+        if scheduler is not None:  # a cluster without a worker would take the work silently
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                raise UsageError(
+                    "--scheduler",
+                    [(scheduler, f"has no worker after {WORKER_WAIT_S:g} s: start one with "
+                      f"`dask worker {scheduler}`")],
+                ) from None  # fmt: skip
         yield client
     finally:
         client.close()
