@@ -282,6 +282,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--only", nargs="+", metavar="NAME", help="build only these FMUs")
     args = parser.parse_args(argv)
+    known = [spec.model_name for spec in CATALOGUE]
+    unknown = sorted(set(args.only or ()) - set(known))
+    if unknown:  # a mistake of the command line: exit 2, before anything is removed or built
+        parser.error(f"unknown FMU name(s) {', '.join(unknown)}; known: {', '.join(known)}")
     try:
         built = build_all(args.dest, args.only)
     except (BuildError, ValueError) as err:

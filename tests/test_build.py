@@ -54,9 +54,10 @@ def test_cli_rejects_an_unknown_fmu_name(tmp_path: Path) -> None:
         text=True,
         check=False,
     )
-    assert proc.returncode == 1
+    assert proc.returncode == 2  # a mistake of the command line
     assert "NoSuchFmu" in proc.stderr
     assert "VerenikiPlant" in proc.stderr
+    assert "Traceback" not in proc.stderr
 
 
 def test_fmu_is_self_contained(fmu_dir: Path) -> None:

@@ -211,3 +211,9 @@ def test_a_scheduler_without_workers_is_a_message_not_a_hang(
         with pytest.raises(UsageError, match="has no worker after 1 s: start one with"):  # noqa: SIM117
             with sweep.dask_client(address, None):
                 pytest.fail("the work would wait for ever")
+
+
+def test_a_folder_given_as_a_scenario_is_named_so(tmp_path: Path) -> None:
+    code, _, stderr = _main(["run", str(tmp_path)])
+    _one_message(code, stderr)
+    assert "is a folder: give a scenario file" in stderr

@@ -267,6 +267,11 @@ def load_scenario(
     name = path.stem
     if _is_system_file(path):
         data = _system_as_scenario(path)
+    elif path.is_dir():
+        raise ScenarioError(
+            str(source),
+            [("", "is a folder: give a scenario file (.toml), a system file or a built-in name")],
+        )
     elif not path.is_file():
         known = ", ".join(builtins)
         close = difflib.get_close_matches(str(source), list(builtins), n=3)
