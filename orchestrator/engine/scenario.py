@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "UsageError",
+    "apply_overrides",
     "builtin_scenarios",
     "load_scenario",
     "start_values",
@@ -284,13 +286,23 @@ def load_scenario(
             data = tomllib.loads(path.read_text())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
             raise ScenarioError(str(path), [("", f"not valid TOML: {err}")]) from None
-    for key, value in (overrides or {}).items():
-        if key in ("duration", "step", "algorithm", "seed"):
+    apply_overrides(data, overrides or {})
+    return _validate(data, name, path)
+
+
+OVERRIDE_TOP = ("duration", "step", "algorithm", "seed")
+"""The top-level keys an override may set; every other key is ``instance.variable``."""
+
+
+def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None:
+    """Put ``overrides`` (``instance.variable`` → value, or a key of :data:`OVERRIDE_TOP`) into a
+    scenario's TOML ``data``, over what it sets."""
+    for key, value in overrides.items():
+        if key in OVERRIDE_TOP:
             data[key] = value
         else:
             inst, _, var = key.partition(".")
             data.setdefault("parameters", {}).setdefault(inst, {})[var] = value
-    return _validate(data, name, path)
 
 
 _SHAPES: dict[str, tuple[type, str]] = {

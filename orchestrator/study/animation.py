@@ -70,7 +70,13 @@ def animate_run(
     psi = df["plant.pose.psi"].to_numpy(float)
     target = record.get("target") or [0.0, 0.0, 0.0]
     radius = float(record.get("radius") or 5.0)
-    outline = np.asarray(record.get("outline") or [(27.64, 0.0), (-13.82, 17.5), (-13.82, -17.5)])
+    if not record.get("outline"):
+        raise UsageError(
+            "animate",
+            [(str(run_dir / "run.json"), "has no platform outline (a run of an older version, "
+              "or a plant without d_AG, d_DG, d_DC): run it again")],
+        )  # fmt: skip
+    outline = np.asarray(record["outline"], dtype=float)
     thrust_max = float(record.get("thrust_max") or 20_000.0)
 
     fig = Figure(figsize=(6.4, 6.4), dpi=90)

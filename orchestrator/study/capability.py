@@ -53,6 +53,7 @@ from ..engine.scenario import (
     DEFAULT_SYSTEM,
     ScenarioError,
     UsageError,
+    apply_overrides,
     builtin_scenarios,
     load_scenario,
     system_file,
@@ -298,16 +299,9 @@ def trial_scenario(
     )
     if case != "intact":
         plant[f"jet_fail_time.{case}"] = 0.0
-    for key, value in options.overrides.items():
-        if key in ("duration", "step", "algorithm", "seed"):
-            continue
-        inst, _, var = key.partition(".")
-        parameters.setdefault(inst, {})[var] = value
-    if "step" in options.overrides:
-        data["step"] = options.overrides["step"]
-    if "algorithm" in options.overrides:
-        data["algorithm"] = options.overrides["algorithm"]
-    data.pop("seed", None)  # each case sets its seed
+    fixed = ("duration", "seed")  # the trial's length is the analysis'; each case sets its seed
+    apply_overrides(data, {k: v for k, v in options.overrides.items() if k not in fixed})
+    data.pop("seed", None)
     return data
 
 
