@@ -7,7 +7,9 @@ names, two FMUs built from different sources never share a module, and two built
 sources share identical code. The GUID is derived from the same hash and the model
 description, so a distinct build has a distinct GUID (libcosim caches unpacked FMUs by GUID).
 
-After writing, the build verifies: the zip layout, ``fmpy validate``, the interface contract of
+After writing, the build verifies: the zip layout, ``fmpy validate``, ``fmutool -check``
+(fmu-manipulation-toolbox: the FMI 2.0 causality, variability and initial tables and the
+ModelStructure's references, which ``fmpy validate`` does not check), the interface contract of
 :mod:`fmus.catalogue`, and the ``<modelName>_OspModelDescription.xml`` (XSD and group checks).
 Any failure raises :class:`BuildError` listing every problem.
 """
@@ -28,20 +30,24 @@ from xml.etree import ElementTree
 import pythonfmu
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from fmu_manipulation_toolbox.assistant.fmutools import check_fmu
 from pythonfmu.builder import FmuBuilder
 
 from .catalogue import CATALOGUE, FmuSpec
 from .fmi.osp import check_groups, osp_model_description, validate_osp_model_description
 
-__all__ = ["DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "main", "verify_fmu"]
+__all__ = [
+    "DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "fmutool_check", "main",
+    "structure_problems", "verify_fmu",
+]  # fmt: skip
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DEST = HERE.parent / "build" / "fmus"
 
 # The code every FMU carries besides its own wrapper folder (build-time modules stay out).
 RUNTIME = (
-    "interfaces.py", "numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/teardown.py",
-    "fmi/units.py",
+    "interfaces.py", "numerics", "fmi/__init__.py", "fmi/slave.py", "fmi/structure.py",
+    "fmi/teardown.py", "fmi/units.py",
 )  # fmt: skip
 # pythonfmu 0.7's fmi2Instantiate (findClass) re-executes the entry module with the module's
 # dict as globals, then Py_DECREFs that borrowed dict: one reference lost per instance. With no
@@ -179,7 +185,8 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
 
     Checks: the zip holds modelDescription.xml, the Linux binary, the entry module named in
     ``resources/slavemodule.txt`` and the carried package (no ``__pycache__``, no module at the
-    top of ``resources/`` that shadows the standard library); ``fmpy validate`` finds nothing;
+    top of ``resources/`` that shadows the standard library); ``fmpy validate`` and
+    ``fmutool -check`` find nothing;
     modelName and modelIdentifier are the class name; every variable has a description; there is
     a DefaultExperiment; every contract variable exists with its causality, type and unit; the
     OspModelDescription beside it validates and its groups check.
@@ -227,7 +234,13 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
         ):
             problems.append("modelName and modelIdentifier must both be " + spec.model_name)
     problems += [f"fmpy validate: {p}" for p in validate_fmu(str(fmu))]
-    md = read_model_description(str(fmu))
+    problems += fmutool_check(fmu)
+    if root is not None:
+        problems += structure_problems(root)
+    try:
+        md = read_model_description(str(fmu))
+    except Exception:  # fmpy's own validation refused it: listed above by validate_fmu
+        raise BuildError(fmu.name, problems) from None
     variables = {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables}
     problems += [
         f"variable {v.name} has no description" for v in md.modelVariables if not v.description
@@ -253,6 +266,55 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
         ]
     if problems:
         raise BuildError(fmu.name, problems)
+
+
+def structure_problems(root: ElementTree.Element) -> list[str]:
+    """The ModelStructure against the suite's rule and FMI's knowns (what neither ``fmpy
+    validate`` nor ``fmutool -check`` looks at: what a dependency points to).
+
+    Every ``Outputs`` Unknown has ``dependencies=""`` (no output of the suite has a direct
+    feedthrough; :mod:`fmus.fmi.structure`); every ``InitialUnknowns`` Unknown lists, in
+    ascending order, only knowns of initialization (inputs and parameters), each with a kind.
+    """
+    variables = root.findall("ModelVariables/ScalarVariable")
+    causality = {i + 1: v.get("causality", "local") for i, v in enumerate(variables)}
+    name = {i + 1: v.get("name") for i, v in enumerate(variables)}
+    problems: list[str] = []
+    for unknown in root.findall("ModelStructure/Outputs/Unknown"):
+        index = int(unknown.get("index", "0"))
+        if unknown.get("dependencies") != "":
+            problems.append(f'output {name.get(index)} does not declare dependencies=""')
+    for unknown in root.findall("ModelStructure/InitialUnknowns/Unknown"):
+        index = int(unknown.get("index", "0"))
+        deps = [int(d) for d in (unknown.get("dependencies") or "").split()]
+        kinds = (unknown.get("dependenciesKind") or "").split()
+        if unknown.get("dependencies") is None:
+            problems.append(f"initial unknown {name.get(index)} declares no dependencies")
+        if deps != sorted(set(deps)):
+            problems.append(f"initial unknown {name.get(index)}: dependencies not ascending")
+        if len(kinds) != len(deps):
+            problems.append(f"initial unknown {name.get(index)}: one dependenciesKind per known")
+        problems += [
+            f"initial unknown {name.get(index)} depends on {name.get(d, d)}, "
+            f"not a known of initialization ({causality.get(d, 'no such variable')})"
+            for d in deps
+            if causality.get(d) not in ("input", "parameter")
+        ]
+    return problems
+
+
+def fmutool_check(fmu: Path) -> list[str]:
+    """What ``fmutool -input FMU -check`` reports as errors or warnings (empty: compliant)."""
+    report = check_fmu(Path(fmu))
+    found = [
+        f"fmutool -check: {group['message']}"
+        + (f" ({group['count']} times)" if group.get("count", 1) > 1 else "")
+        for kind in ("errors", "warnings")
+        for group in report[kind]
+    ]
+    if not report["compliant"] and not found:
+        found.append("fmutool -check: not compliant with the FMI schema")
+    return found
 
 
 def build_all(dest: Path | str = DEFAULT_DEST, only: Iterable[str] | None = None) -> list[Path]:

@@ -25,6 +25,7 @@ __all__ = [
     "ALLOCATOR",
     "CONTROLLER",
     "CONTROLLER_INPUTS",
+    "INITIAL_ESTIMATE",
     "JETS",
     "LOAD",
     "MPC",
@@ -34,6 +35,7 @@ __all__ = [
     "AllocatorSignals",
     "Axis",
     "ControllerSignals",
+    "Dependencies",
     "Interface",
     "MpcSignals",
     "OspGeneric",
@@ -47,6 +49,16 @@ __all__ = [
 
 JETS = ("A", "B", "C")
 """Jet (and column) names, in the order of every per-jet array."""
+
+Dependencies = Mapping[str, tuple[str, ...]]
+"""What each output of an FMU is calculated from at initialization: output → knowns.
+
+A key is an output's full name (``sea.current_speed``) or its group prefix (``pose_meas``: every
+``pose_meas.<axis>``); a full name wins over its prefix. A value lists knowns (parameters or
+inputs): names, ``{axis}`` for the output's axis (``initial.{axis}``), or shell patterns
+(``gains_a.*``); an output calculated from nothing (``energy``, zero at the start) has ``()``.
+Every output has an entry. The numerics state it next to the code that makes it true;
+:mod:`fmus.fmi.structure` writes it into the ModelStructure."""
 
 
 @dataclass(frozen=True)
@@ -363,6 +375,15 @@ CONTROLLER_INPUTS = (
     ControllerSignals.reference_velocity,
 )
 """The controller's Real inputs, in the order of the numerics' input vectors."""
+
+INITIAL_ESTIMATE: Dependencies = {
+    "error": ("pose_meas.{axis}", "reference.{axis}"),
+    **{f"estimate.{a.name}": (f"pose_meas.{a.name}",) for a in POSE},
+    **{f"estimate.{a.name}": (f"velocity_meas.{a.name}",) for a in VELOCITY},
+    **{f"estimate.{a}": () for a in ("bx", "by", "bn")},
+}
+"""Every controller's initial error and estimate: the measurement (the observer starts at the
+first step's inputs), no bias yet."""
 
 
 class MpcSignals:

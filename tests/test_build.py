@@ -8,13 +8,14 @@ import subprocess
 import sys
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
 
 from fmus.build import BuildError, build_all, verify_fmu
-from fmus.catalogue import CATALOGUE, Contract
+from fmus.catalogue import CATALOGUE, Contract, FmuSpec
 from fmus.fmi.osp import OspGroup, OspVariable, osp_model_description
 
 from .conftest import ROOT, run_fmus
@@ -162,6 +163,86 @@ def test_verify_reports_a_bad_zip(fmu_dir: Path, tmp_path: Path) -> None:
     assert "missing resources/slavemodule.txt in the zip" in text
     assert "stray cache file resources/numerics/__pycache__/plant.cpython-311.pyc" in text
     assert "resources/random shadows the standard library" in text
+
+
+def _rewrite_model_description(fmu: Path, dest: Path, edit: object) -> Path:
+    """A copy of ``fmu`` at ``dest`` whose modelDescription.xml went through ``edit(root)``."""
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                root = ElementTree.fromstring(data)
+                edit(root)  # type: ignore[operator]
+                data = ElementTree.tostring(root, encoding="utf-8")
+            zout.writestr(item, data)
+    return dest
+
+
+@pytest.mark.parametrize("spec", CATALOGUE, ids=lambda s: s.model_name)
+def test_fmutool_check_finds_every_fmu_compliant(spec: FmuSpec, fmu_dir: Path) -> None:
+    """The command line a user runs: schema, causality/variability/initial tables, structure."""
+    proc = subprocess.run(
+        [str(Path(sys.executable).with_name("fmutool")), "-input",
+         str(fmu_dir / f"{spec.model_name}.fmu"), "-check"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text
+    assert "This FMU seems to be compliant with FMI-2.0." in text
+    assert "No semantic error against the FMI-2 standard." in text
+    assert "ERROR" not in text, text
+    assert "WARNING" not in text, text
+
+
+@pytest.mark.parametrize("spec", CATALOGUE, ids=lambda s: s.model_name)
+def test_every_variable_writes_its_variability(spec: FmuSpec, fmu_dir: Path) -> None:
+    """A strict reader (sim-explorer) does not apply FMI's default ``continuous``."""
+    with zipfile.ZipFile(fmu_dir / f"{spec.model_name}.fmu") as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    variables = root.findall("ModelVariables/ScalarVariable")
+    assert variables
+    assert [v.get("name") for v in variables if v.get("variability") is None] == []
+    reals = {v.get("name"): v.get("variability") for v in variables if v.find("Real") is not None}
+    inputs_outputs = {v.get("name") for v in variables if v.get("causality") in ("input", "output")}
+    assert {reals[n] for n in reals if n in inputs_outputs} == {"continuous"}
+    parameters = [v for v in variables if v.get("causality") == "parameter"]
+    assert {(v.get("variability"), v.get("initial")) for v in parameters} == {("fixed", "exact")}
+
+
+def test_verify_reports_what_fmutool_finds(fmu_dir: Path, tmp_path: Path) -> None:
+    def edit(root: ElementTree.Element) -> None:
+        outputs = root.find("ModelStructure/Outputs")
+        assert outputs is not None
+        outputs.remove(outputs[0])  # pose.x, the first output
+
+    fmu = _copy_fmu(fmu_dir, tmp_path)
+    broken = _rewrite_model_description(fmu, tmp_path / "broken.fmu", edit)
+    shutil.copy2(broken, fmu)
+    with pytest.raises(BuildError) as info:
+        verify_fmu(PLANT, fmu)
+    assert "fmutool -check: Output 'pose.x' is not listed in <Outputs>" in str(info.value)
+
+
+def test_verify_reports_a_dependency_on_no_known(fmu_dir: Path, tmp_path: Path) -> None:
+    """What neither validator checks: an output fed by a parameter between steps, an initial
+    output fed by another output."""
+
+    def edit(root: ElementTree.Element) -> None:
+        index = {v.get("name"): str(i + 1) for i, v in enumerate(root.iter("ScalarVariable"))}
+        first = root.find("ModelStructure/Outputs/Unknown")
+        initial = root.find("ModelStructure/InitialUnknowns/Unknown")
+        assert first is not None
+        assert initial is not None
+        first.attrib.update(dependencies=index["mass"], dependenciesKind="dependent")
+        initial.attrib.update(dependencies=index["pose.y"], dependenciesKind="dependent")
+
+    fmu = _copy_fmu(fmu_dir, tmp_path)
+    shutil.copy2(_rewrite_model_description(fmu, tmp_path / "broken.fmu", edit), fmu)
+    with pytest.raises(BuildError) as info:
+        verify_fmu(PLANT, fmu)
+    text = str(info.value)
+    assert 'output pose.x does not declare dependencies=""' in text
+    assert "initial unknown pose.x depends on pose.y, not a known of initialization" in text
 
 
 def test_verify_reports_a_bad_osp_group(fmu_dir: Path, tmp_path: Path) -> None:

@@ -25,6 +25,7 @@ class ThrustAllocator(SuiteSlave):
         "Thrust allocator of Vereniki: pseudo-inverse allocation over the available jets, "
         "Thrust Upper Limit heuristic, direction-preserving saturation, parasitic-thrust reduction"
     )
+    initial_dependencies = allocation.INITIAL_DEPENDENCIES
     parameter_set = allocation.AllocatorParams
     interface = ALLOCATOR
 

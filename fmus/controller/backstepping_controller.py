@@ -21,6 +21,7 @@ class BacksteppingController(ControllerSlave):
         "Backstepping dynamic-positioning controller for Vereniki (case A: first-order, "
         "case B: second-order force dynamics), with an optional EKF observer"
     )
+    initial_dependencies = bs.INITIAL_DEPENDENCIES
     parameter_set = bs.ControllerParams
 
     @classmethod

@@ -34,6 +34,7 @@ class ModelBasedMpcController(ControllerSlave):
         "linearisation, OSQP, the jets' capacity as constraints), the comparison of the paper's "
         "Table II; optional EKF observer"
     )
+    initial_dependencies = mpc.INITIAL_DEPENDENCIES
     parameter_set = mpc.MpcControllerParams
     interface = (
         CONTROLLER.described(

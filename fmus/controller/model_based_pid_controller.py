@@ -23,6 +23,7 @@ class ModelBasedPidController(ControllerSlave):
         "Model-based PID dynamic-positioning controller for Vereniki (feedback linearisation, "
         "PID with anti-windup), the comparison of the paper's Table II; optional EKF observer"
     )
+    initial_dependencies = pid.INITIAL_DEPENDENCIES
     parameter_set = pid.PidParams
     # The controller interface in this law's words (never another name or unit).
     interface = CONTROLLER.described(

@@ -24,9 +24,10 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from ..interfaces import Interface, Signals
+from ..interfaces import Dependencies, Interface, Signals
 from ..numerics.errors import InputError, ParameterError
 from ..numerics.parameters import ParamSet, from_flat, specs
+from .structure import resolve
 from .teardown import guard_exit
 from .units import UNITS, unit_definitions
 
@@ -92,6 +93,10 @@ class SuiteSlave(Fmi2Slave):
     """The wrapper's parameters: one FMI parameter per leaf, declared by ``__init__``."""
     interface: ClassVar[Interface] = Interface(())
     """The wrapper's inputs and outputs, declared by ``__init__`` after the parameters."""
+    initial_dependencies: ClassVar[Dependencies] = {}
+    """What each output is calculated from at initialization (the numerics' table): the
+    ``InitialUnknowns`` dependencies. No output has a direct feedthrough at a communication
+    point (:mod:`fmus.fmi.structure`)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -99,6 +104,8 @@ class SuiteSlave(Fmi2Slave):
         self.values: dict[str, Any] = {}
         self._names: dict[type, dict[int, str]] = {float: {}, int: {}, bool: {}}
         self._failed = False
+        self._initializing = False  # between enter and exit of initialization mode
+        self._stale = True  # a value was set since the initial outputs were calculated
         if self.parameter_set is not None:
             self.add_parameters(self.parameter_set)
         for signals in self.interface.groups:
@@ -173,6 +180,8 @@ class SuiteSlave(Fmi2Slave):
     # same dictionary by value reference (same values, same TypeError for a wrong type).
 
     def _get(self, kind: type, vrs: list[int]) -> list[Any]:
+        if self._initializing and self._stale:
+            self._initial_outputs()
         names, values = self._names[kind], self.values
         try:
             return [kind(values[names[vr]]) for vr in vrs]
@@ -187,6 +196,7 @@ class SuiteSlave(Fmi2Slave):
             raise TypeError(f"Variable with valueReference={bad} is not of type {_FMI_TYPE[kind]}!")
         for vr, value in zip(vrs, new, strict=False):
             self.values[names[vr]] = value
+        self._stale = True
 
     def get_real(self, vrs: list[int]) -> list[float]:
         return self._get(float, vrs)
@@ -209,20 +219,49 @@ class SuiteSlave(Fmi2Slave):
     # ------------------------------------------------------------ model description
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        """pythonfmu's model description, with units and InitialUnknowns, schema-ordered."""
+        """pythonfmu's model description, completed and schema-ordered: units, every
+        variability written out (a strict reader does not apply the default), and the model
+        structure with its dependencies (:mod:`fmus.fmi.structure`)."""
         root = super().to_xml(model_options or {})
         units = {v.unit for v in self.vars.values() if isinstance(v, UnitReal) and v.unit}
         if units:
             root.append(unit_definitions(units))
-        outputs = [
-            i + 1 for i, v in enumerate(self.vars.values()) if v.causality == Fmi2Causality.output
+        variables = list(self.vars.values())
+        for node, var in zip(root.iter("ScalarVariable"), variables, strict=True):
+            node.set("variability", node.get("variability") or "continuous")
+            if var.causality == Fmi2Causality.parameter:
+                node.set("initial", "exact")
+        index = {v.name: i + 1 for i, v in enumerate(variables)}
+        outputs = [v.name for v in variables if v.causality == Fmi2Causality.output]
+        knowns = [
+            v.name
+            for v in variables
+            if v.causality in (Fmi2Causality.input, Fmi2Causality.parameter)
         ]
+        initial = resolve(self.initial_dependencies, outputs, knowns)
         structure = root.find("ModelStructure")
         assert structure is not None
+        for old in list(structure):
+            structure.remove(old)
         if outputs:
-            initial = SubElement(structure, "InitialUnknowns")
-            for index in outputs:
-                SubElement(initial, "Unknown", {"index": str(index)})
+            at_steps = SubElement(structure, "Outputs")
+            at_init = SubElement(structure, "InitialUnknowns")
+            for name in outputs:
+                SubElement(
+                    at_steps,
+                    "Unknown",
+                    {"index": str(index[name]), "dependencies": "", "dependenciesKind": ""},
+                )
+                feeds = sorted(index[k] for k in initial[name])
+                SubElement(
+                    at_init,
+                    "Unknown",
+                    {
+                        "index": str(index[name]),
+                        "dependencies": " ".join(map(str, feeds)),
+                        "dependenciesKind": " ".join(["dependent"] * len(feeds)),
+                    },
+                )
         children = sorted(root, key=lambda e: _ORDER.index(e.tag))
         for child in list(root):
             root.remove(child)
@@ -305,6 +344,35 @@ class SuiteSlave(Fmi2Slave):
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
         self._start_time = float(start_time)
+        self._stale = True
+
+    def enter_initialization_mode(self) -> None:
+        self._initializing = True
+
+    def _initial_outputs(self) -> None:
+        """Calculate the outputs in initialization mode from the values set so far.
+
+        FMI 2.0 lets an importer read an output in initialization mode (an InitialUnknown) and
+        expects it computed from the knowns its ``dependencies`` name: OMSimulator and
+        fmu-manipulation-toolbox's container pass values around a loop of FMUs that way. A value
+        that cannot be computed yet (an invalid parameter) is logged as a warning and the
+        output keeps its previous value; exit of initialization mode reports the error.
+        """
+        self._stale = False
+        try:
+            self.setup(getattr(self, "_start_time", 0.0))
+        except ParameterError as err:
+            self.log(
+                f"{self.instance_name}: initial outputs not calculated, invalid parameter "
+                f"{'; '.join(map(str, err.problems))}",
+                Fmi2Status.warning,
+            )
+            self._stale = True
+        except Exception as err:
+            self.log(
+                f"{self.instance_name}: initial outputs not calculated: {err}", Fmi2Status.warning
+            )
+            self._stale = True
 
     def _fatal(self, message: str) -> None:
         """Log ``message`` as an error and make the coming exception safe for the host.
@@ -320,6 +388,10 @@ class SuiteSlave(Fmi2Slave):
         _PINNED.extend((type(self), self, self.log_queue))
 
     def exit_initialization_mode(self) -> None:
+        self._initializing = False
+        if not self._stale:  # calculated in initialization mode from the same values
+            return
+        self._stale = False
         try:
             self.setup(getattr(self, "_start_time", 0.0))
         except ParameterError as err:

@@ -36,6 +36,7 @@ from .parameters import JETS, ParamSet, group, param
 from .platform import D_AG, D_DC, D_DG, THRUST_MAX
 
 __all__ = [
+    "INITIAL_DEPENDENCIES",
     "SATURATION_CLIP",
     "SATURATION_SCALE",
     "TUL_A_CASE_A",
@@ -104,6 +105,25 @@ class TulParams(ParamSet):
         ge=0.0,
         doc="initial distance d_init to the target (0 = latch at the first step)",
     )
+
+
+_ANGLE_KNOWNS = ("tau_cmd.*", "jet_ok.*", "jet_angle.*", "d_AG", "d_DG", "d_DC")
+_ANGLE_KNOWNS += ("min_thrust_for_angle",)  # below it a jet keeps its angle
+_THRUST_KNOWNS = (
+    *_ANGLE_KNOWNS, "pose_meas.*", "reference.*", "tul.*", "thrust_max", "saturation",
+    "parasitic_reduction",
+)  # fmt: skip
+INITIAL_DEPENDENCIES = {
+    "jet_thrust_cmd": _THRUST_KNOWNS,
+    "jet_angle_cmd": _ANGLE_KNOWNS,
+    "tau_alloc": _THRUST_KNOWNS,
+    "tul.p": ("pose_meas.*", "reference.*", "tul.*"),
+    "tul.limit": ("pose_meas.*", "reference.*", "tul.*", "thrust_max"),
+    "tul.distance": ("pose_meas.*", "reference.*"),
+}
+"""What the allocation at initialization (:func:`step` without latching) computes each output
+from: d_init is the current distance unless ``tul.d_init`` gives it, so p is 1 at the start of
+a run unless ``tul.d_init`` is set."""
 
 
 @dataclass(frozen=True)

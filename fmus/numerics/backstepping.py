@@ -24,7 +24,10 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..interfaces import INITIAL_ESTIMATE
 from .dp_control import (
+    MEASUREMENTS,
+    MODEL_KNOWNS,
     ControllerInputs,
     ControllerOutputs,
     EstimatedModel,
@@ -41,6 +44,7 @@ from .parameters import ParamSet, group, inline, param
 from .records import evolve
 
 __all__ = [
+    "INITIAL_DEPENDENCIES",
     "ControllerInputs",
     "ControllerModel",
     "ControllerOutputs",
@@ -117,6 +121,27 @@ class ControllerParams(ParamSet):
     def gains(self) -> GainsA | GainsB:
         """The gains of the selected case."""
         return self.gains_a if self.variant == 1 else self.gains_b
+
+
+_COMMAND_KNOWNS = (
+    *MEASUREMENTS, "tau_c.*", "variant", "gains_a.*", "gains_b.*", *MODEL_KNOWNS
+)  # fmt: skip
+_LYAPUNOV_GAINS = (
+    *(
+        f"gains_{case}.{gain}"
+        for case in "ab"
+        for gain in ("k", "k1", "c_u", "c_v", "c_psi", "c_r", "lambda_p", "lambda_psi")
+    ),
+    "gains_b.c_Fx", "gains_b.c_Fy", "gains_b.c_Nz",  # case B's V_f weighs the load error
+)  # fmt: skip
+INITIAL_DEPENDENCIES = {
+    "tau_cmd": _COMMAND_KNOWNS,
+    "lyapunov": (*MEASUREMENTS, "tau_c.*", "variant", *_LYAPUNOV_GAINS, *MODEL_KNOWNS),
+    **INITIAL_ESTIMATE,
+}
+"""What the first sample (:func:`control_step` with dt = 0) computes each output from: the
+measurements, the actual load, the chosen case's gains and the estimated model; the derivative
+filter starts at its input."""
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,8 @@ from .platform import D_AG, D_DC, D_DG, DRAG, M11, M33
 from .records import evolve
 
 __all__ = [
+    "MEASUREMENTS",
+    "MODEL_KNOWNS",
     "ControllerInputs",
     "ControllerOutputs",
     "EstimatedModel",
@@ -41,6 +43,14 @@ __all__ = [
     "estimate",
     "guarded",
 ]
+
+
+MODEL_KNOWNS = ("mass_error", "m11", "m33", "drag", "d_AG", "d_DG", "d_DC", "coriolis")
+"""The estimated model's parameters (:class:`ModelOptions`) a law's first command is computed
+through; the observer's do not count at initialization (it starts at the first step's inputs)."""
+
+MEASUREMENTS = ("pose_meas.*", "velocity_meas.*", "reference.*")
+"""The inputs every law's first command is computed from (the MPC and backstepping add tau_c)."""
 
 
 @dataclass(frozen=True)

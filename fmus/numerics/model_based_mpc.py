@@ -41,7 +41,10 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..interfaces import INITIAL_ESTIMATE
 from .dp_control import (
+    MEASUREMENTS,
+    MODEL_KNOWNS,
     ControllerInputs,
     ControllerOutputs,
     EstimatedModel,
@@ -59,6 +62,7 @@ from .parameters import ParamSet, group, inline
 from .records import evolve
 
 __all__ = [
+    "INITIAL_DEPENDENCIES",
     "STATUS_TEXT",
     "MpcControllerParams",
     "MpcInputs",
@@ -90,6 +94,17 @@ class MpcControllerParams(ParamSet):
 
     mpc: MpcParams = group(MpcParams, "the linear MPC: horizon, period, weights, constraints")
     model: ModelOptions = inline(ModelOptions, "the estimated model and the observer")
+
+
+_SOLVE_KNOWNS = (*MEASUREMENTS, "tau_c.*", "jet_ok.*", "mpc.*", *MODEL_KNOWNS)
+INITIAL_DEPENDENCIES = {
+    "tau_cmd": _SOLVE_KNOWNS,
+    "lyapunov": _SOLVE_KNOWNS,
+    "mpc": _SOLVE_KNOWNS,
+    **INITIAL_ESTIMATE,
+}
+"""What the first sample computes each output from: the first QP is solved at initialization
+(its status, iterations and wall time are outputs of that solve)."""
 
 
 @dataclass(frozen=True)

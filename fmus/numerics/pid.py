@@ -42,7 +42,10 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..interfaces import INITIAL_ESTIMATE
 from .dp_control import (
+    MEASUREMENTS,
+    MODEL_KNOWNS,
     ControllerInputs,
     ControllerOutputs,
     EstimatedModel,
@@ -59,6 +62,7 @@ from .platform import JET_ARMS, THRUST_MAX
 from .records import evolve
 
 __all__ = [
+    "INITIAL_DEPENDENCIES",
     "AxisGains",
     "PidLaw",
     "PidModel",
@@ -160,6 +164,19 @@ class PidParams(ParamSet):
                     )
                 )
         return problems
+
+
+_STIFFNESS = ("surge.omega", "sway.omega", "yaw.omega")
+INITIAL_DEPENDENCIES = {
+    "tau_cmd": (
+        *MEASUREMENTS, *_STIFFNESS, "surge.zeta", "sway.zeta", "yaw.zeta", "force_max",
+        "torque_max", *MODEL_KNOWNS,
+    ),
+    "lyapunov": (*MEASUREMENTS, *_STIFFNESS, "mass_error", "m11", "m33"),
+    **INITIAL_ESTIMATE,
+}  # fmt: skip
+"""What the first sample computes each output from: the PD part and its saturation (the
+integral starts at zero, so neither its time constant nor its limits count yet)."""
 
 
 @dataclass(frozen=True)

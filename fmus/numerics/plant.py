@@ -35,6 +35,7 @@ from .records import evolve
 from .sensors import draw_noise
 
 __all__ = [
+    "INITIAL_DEPENDENCIES",
     "REFERENCE_WAVE_HEIGHT",
     "CurrentParams",
     "InitialPose",
@@ -209,6 +210,38 @@ class DropoutParams(ParamSet):
 
     start: float = param(-1.0, unit="s", doc="time the GNSS position is lost (with duration > 0)")
     duration: float = param(0.0, unit="s", ge=0.0, doc="length of the dropout (0 = none)")
+
+
+_SEA = ("sea_state.*", "sea_rotation")  # a sea state or a rotation sets every direction
+INITIAL_DEPENDENCIES = {
+    "pose": ("initial.{axis}",),
+    "velocity": ("initial.{axis}",),
+    # the first noise draw comes after the gust phases from one generator
+    "pose_meas": ("initial.{axis}", "seed", "wind.components", "noise.position", "noise.heading"),
+    "velocity_meas": (
+        "initial.{axis}", "seed", "wind.components", "noise.velocity", "noise.yaw_rate",
+    ),
+    "gnss_ok": ("gnss_dropout.*",),
+    "jet_thrust": ("jet_thrust0.{axis}",),
+    "jet_angle": ("jet_angle0.{axis}",),
+    "jet_ok": ("jet_fail_time.{axis}",),
+    "tau_c": ("jet_thrust0.*", "jet_angle0.*", "d_AG", "d_DG", "d_DC"),
+    "tau_env": (
+        "initial.psi", "initial.u", "initial.v", "seed", "wind.*", "waves.direction",
+        "waves.drift_mean", *_SEA,
+    ),
+    "energy": (),
+    "sea.wind_speed": (
+        "seed", "wind.speed", "wind.gusts", "wind.kappa", "wind.harris_length", "wind.f_min",
+        "wind.f_max", "wind.components", "sea_state.enabled", "sea_state.wind_speed",
+    ),
+    "sea.wind_direction": ("wind.direction", *_SEA),
+    "sea.current_speed": ("current.speed",),
+    "sea.current_direction": ("current.direction", *_SEA),
+    "sea.drift_force": ("waves.drift_mean", "sea_state.enabled", "sea_state.wind_speed"),
+    "sea.wave_direction": ("waves.direction", *_SEA),
+}  # fmt: skip
+"""What :func:`initial_state` and :func:`outputs` compute each output from at t0."""
 
 
 @dataclass(frozen=True)

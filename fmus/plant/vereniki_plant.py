@@ -25,6 +25,7 @@ class VerenikiPlant(SuiteSlave):
         "Triangular DP platform Vereniki: 3-DOF dynamics, three rotating pump-jets "
         "with thrust and rate limits, wind, current, waves and sensor noise"
     )
+    initial_dependencies = plant.INITIAL_DEPENDENCIES
     parameter_set = plant.PlantParams
     interface = PLANT
 
