@@ -107,8 +107,9 @@ class TulParams(ParamSet):
     )
 
 
-_ANGLE_KNOWNS = ("tau_cmd.*", "jet_ok.*", "jet_angle.*", "d_AG", "d_DG", "d_DC")
-_ANGLE_KNOWNS += ("min_thrust_for_angle",)  # below it a jet keeps its angle
+_ANGLE_KNOWNS = (  # below min_thrust_for_angle a jet keeps its angle
+    "tau_cmd.*", "jet_ok.*", "jet_angle.*", "d_AG", "d_DG", "d_DC", "min_thrust_for_angle",
+)  # fmt: skip
 _THRUST_KNOWNS = (
     *_ANGLE_KNOWNS, "pose_meas.*", "reference.*", "tul.*", "thrust_max", "saturation",
     "parasitic_reduction",
