@@ -29,16 +29,16 @@ from xml.etree import ElementTree
 
 import pythonfmu
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
-from fmu_manipulation_toolbox.assistant.fmutools import check_fmu
 from pythonfmu.builder import FmuBuilder
+
+from orchestrator.engine.compliance import fmu_problems
 
 from .catalogue import CATALOGUE, FmuSpec
 from .fmi.osp import check_groups, osp_model_description, validate_osp_model_description
 
 __all__ = [
-    "DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "fmutool_check", "main",
-    "structure_problems", "verify_fmu",
+    "DEFAULT_DEST", "BuildError", "build_all", "build_fmu", "main", "structure_problems",
+    "verify_fmu",
 ]  # fmt: skip
 
 HERE = Path(__file__).resolve().parent
@@ -233,8 +233,7 @@ def verify_fmu(spec: FmuSpec, fmu: Path, package: str | None = None) -> None:
             or cs.get("modelIdentifier") != spec.model_name
         ):
             problems.append("modelName and modelIdentifier must both be " + spec.model_name)
-    problems += [f"fmpy validate: {p}" for p in validate_fmu(str(fmu))]
-    problems += fmutool_check(fmu)
+    problems += fmu_problems(fmu)  # fmpy validate and fmutool -check
     if root is not None:
         problems += structure_problems(root)
     try:
@@ -301,20 +300,6 @@ def structure_problems(root: ElementTree.Element) -> list[str]:
             if causality.get(d) not in ("input", "parameter")
         ]
     return problems
-
-
-def fmutool_check(fmu: Path) -> list[str]:
-    """What ``fmutool -input FMU -check`` reports as errors or warnings (empty: compliant)."""
-    report = check_fmu(Path(fmu))
-    found = [
-        f"fmutool -check: {group['message']}"
-        + (f" ({group['count']} times)" if group.get("count", 1) > 1 else "")
-        for kind in ("errors", "warnings")
-        for group in report[kind]
-    ]
-    if not report["compliant"] and not found:
-        found.append("fmutool -check: not compliant with the FMI schema")
-    return found
 
 
 def build_all(dest: Path | str = DEFAULT_DEST, only: Iterable[str] | None = None) -> list[Path]:

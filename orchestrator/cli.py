@@ -20,7 +20,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .engine.export import export_scenario
+from .engine.container import ContainerError
+from .engine.export import HOSTS, export_scenario
 from .engine.scenario import (
     Scenario,
     ScenarioError,
@@ -179,9 +180,41 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+CONTAINER_OUTPUTS = (
+    *(f"plant.pose.{axis}" for axis in ("x", "y", "psi")),
+    *(f"plant.jet_thrust.{jet}" for jet in ("A", "B", "C")),
+    *(f"plant.energy.{kind}" for kind in ("thrust_squared", "thrust_impulse", "propulsion")),
+    "allocator.tul.distance",
+)
+"""What ``export --container`` exposes unless ``--expose`` says otherwise: the true pose, the
+actual thrusts, the energy integrals and the distance to the target."""
+
+
+def _exposed(names: list[str]) -> list[tuple[str, str]]:
+    bad = [n for n in names if "." not in n]
+    if bad:
+        raise UsageError(
+            "--expose", [("", f"{', '.join(bad)}: expected INSTANCE.VARIABLE (plant.pose.x)")]
+        )
+    return [(n.split(".", 1)[0], n.split(".", 1)[1]) for n in names]
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, _overrides(args.set or [], None))
-    written = export_scenario(scenario, args.dir)
+    container = None
+    if args.container or args.expose:
+        container = _exposed(args.expose or list(CONTAINER_OUTPUTS))
+    try:
+        written = export_scenario(
+            scenario,
+            args.dir,
+            hosts=tuple(args.hosts or ()),
+            container=container,
+            container_fmi=args.container_fmi,
+        )
+    except ContainerError as err:
+        print(f"export: {err}", file=sys.stderr)
+        return 1
     if not args.quiet:
         print(f"exported {scenario.name} to {args.dir}: " + ", ".join(p.name for p in written))
     return 0
@@ -494,6 +527,33 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", help="built-in name or path to a .toml file")
     p.add_argument("dir", type=Path, help="the folder to write")
+    p.add_argument(
+        "--for",
+        dest="hosts",
+        action="append",
+        choices=HOSTS,
+        help="also write the SSP variant this engine needs (omsimulator: vereniki-omsimulator.ssp)",
+    )
+    p.add_argument(
+        "--container",
+        action="store_true",
+        help="also build the whole system as one FMU, vereniki.fmu (fmu-manipulation-toolbox)",
+    )
+    p.add_argument(
+        "--expose",
+        nargs="+",
+        metavar="INSTANCE.OUTPUT",
+        help="the container's outputs (implies --container; default: "
+        + " ".join(CONTAINER_OUTPUTS)
+        + ")",
+    )
+    p.add_argument(
+        "--container-fmi",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI version of the container's interface (default 2)",
+    )
     _add_set(p)
     p.set_defaults(func=_cmd_export)
     p = sub.add_parser(

@@ -20,6 +20,7 @@ the OSP validator's XSDs and both SSDs against the SSP 1.0 XSD (the one fmpy shi
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -28,10 +29,21 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from lxml import etree
 
+from .compliance import fmu_problems
+from .container import CONTAINER_JSON, CONTAINER_NAME, build_container
 from .scenario import Scenario, start_values
-from .system import OSP_NS, System
+from .system import OSP_NS, Simulator, System
 
-__all__ = ["ExportError", "export_scenario", "validate_osp_system", "validate_ssd"]
+__all__ = [
+    "HOSTS",
+    "OMS_SSP_NAME",
+    "SSP_NAME",
+    "ExportError",
+    "export_scenario",
+    "ssd_identifier",
+    "validate_osp_system",
+    "validate_ssd",
+]
 
 _SCHEMAS = Path(__file__).resolve().parents[2] / "fmus" / "fmi" / "schemas" / "osp"
 _SSD, _SSC = (
@@ -40,7 +52,11 @@ _SSD, _SSC = (
 )
 _SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 _OSPA = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+_OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 SSP_NAME = "vereniki.ssp"
+OMS_SSP_NAME = "vereniki-omsimulator.ssp"
+HOSTS = ("omsimulator",)
+"""The engines ``export --for`` writes a variant for, beside the SSP every other engine reads."""
 
 
 class ExportError(RuntimeError):
@@ -91,18 +107,52 @@ def _osp_structure(scenario: Scenario, values: dict[str, dict[str, Any]]) -> byt
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
 
 
-def _ssd(scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str) -> bytes:
-    system = scenario.system
-    ns = {"xmlns:ssd": _SSD, "xmlns:ssc": _SSC, "xmlns:ssv": _SSV, "xmlns:osp": _OSPA}
-    root = Element(
-        "ssd:SystemStructureDescription", {**ns, "version": "1.0", "name": scenario.name}
-    )
-    sys_el = SubElement(root, "ssd:System", {"name": scenario.name})
-    elements = SubElement(sys_el, "ssd:Elements")
-    used: dict[str, list[tuple[str, str]]] = {s.name: [] for s in system.simulators}
+def ssd_identifier(name: str) -> str:
+    """``name`` as an SSD name OMSimulator accepts: letters, digits and ``_``, not led by a
+    digit (``paper-b`` → ``paper_b``)."""
+    ident = re.sub(r"\W", "_", name, flags=re.ASCII)
+    return ident if ident and not ident[0].isdigit() else f"_{ident}"
+
+
+def _connectors(system: System, sim: Simulator, given: dict[str, Any]) -> dict[str, str]:
+    """The component's connectors, each once (the SSP text: a name is unique within its
+    component): its connected variables, then the variables its parameter set binds, each of
+    the kind its causality gives."""
+    causality = {v.name: v.causality for v in sim.model.modelVariables}
+    kinds: dict[str, str] = {}
     for c in system.connections:
-        used[c.source[0]].append((c.source[1], "output"))
-        used[c.target[0]].append((c.target[1], "input"))
+        if c.source[0] == sim.name:
+            kinds.setdefault(c.source[1], "output")
+        if c.target[0] == sim.name:
+            kinds.setdefault(c.target[1], "input")
+    for var in given:
+        kinds.setdefault(var, causality[var])
+    return kinds
+
+
+def _oms_annotation(parent: Element, step: float) -> None:
+    """OMSimulator's own SimulationInformation: its fixed-step master at ``step``."""
+    note = SubElement(
+        SubElement(parent, "ssd:Annotations"), "ssc:Annotation", {"type": "org.openmodelica"}
+    )
+    info = SubElement(SubElement(note, "oms:Annotations"), "oms:SimulationInformation")
+    SubElement(info, "oms:FixedStepMaster", {"description": "oms-ma", "stepSize": repr(step)})
+
+
+def _ssd(
+    scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str, host: str = "osp"
+) -> bytes:
+    """The SSD of ``scenario``: ``host`` "osp" (libcosim, ecos, the suite: OSP annotations for
+    the step sizes) or "omsimulator" (its master annotation on the system, none on components,
+    which it rejects)."""
+    system = scenario.system
+    oms = host == "omsimulator"
+    ns = {"xmlns:ssd": _SSD, "xmlns:ssc": _SSC, "xmlns:ssv": _SSV}
+    ns.update({"xmlns:oms": _OMS} if oms else {"xmlns:osp": _OSPA})
+    name = ssd_identifier(scenario.name)
+    root = Element("ssd:SystemStructureDescription", {**ns, "version": "1.0", "name": name})
+    sys_el = SubElement(root, "ssd:System", {"name": name})
+    elements = SubElement(sys_el, "ssd:Elements")
     for sim in system.simulators:
         comp = SubElement(
             elements,
@@ -113,11 +163,11 @@ def _ssd(scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str) -> 
                 "source": f"{prefix}{sim.source.name}",
             },
         )
+        given = {**sim.initial_values, **values.get(sim.name, {})}
         connectors = SubElement(comp, "ssd:Connectors")
-        for var, kind in used[sim.name]:
+        for var, kind in _connectors(system, sim, given).items():
             connector = SubElement(connectors, "ssd:Connector", {"name": var, "kind": kind})
             SubElement(connector, f"ssc:{_typed_tag(system, sim.name, var)}")
-        given = {**sim.initial_values, **values.get(sim.name, {})}
         if given:
             binding = SubElement(SubElement(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding")
             pset = SubElement(
@@ -129,13 +179,14 @@ def _ssd(scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str) -> 
             for var, value in given.items():
                 p = SubElement(params, "ssv:Parameter", {"name": var})
                 SubElement(p, f"ssv:{_typed_tag(system, sim.name, var)}", {"value": _value(value)})
-        step = scenario.steps.get(sim.name, sim.step_size or scenario.step)
-        note = SubElement(
-            SubElement(comp, "ssd:Annotations"),
-            "ssc:Annotation",
-            {"type": "com.opensimulationplatform"},
-        )
-        SubElement(note, "osp:StepSizeHint", {"value": repr(step)})
+        if not oms:
+            step = scenario.steps.get(sim.name, sim.step_size or scenario.step)
+            note = SubElement(
+                SubElement(comp, "ssd:Annotations"),
+                "ssc:Annotation",
+                {"type": "com.opensimulationplatform"},
+            )
+            SubElement(note, "osp:StepSizeHint", {"value": repr(step)})
     connections = SubElement(sys_el, "ssd:Connections")
     for c in system.connections:
         SubElement(
@@ -148,21 +199,24 @@ def _ssd(scenario: Scenario, values: dict[str, dict[str, Any]], prefix: str) -> 
                 "endConnector": c.target[1],
             },
         )
+    if oms:
+        _oms_annotation(sys_el, scenario.step)
     experiment = SubElement(
         root,
         "ssd:DefaultExperiment",
         {"startTime": repr(system.start_time), "stopTime": repr(scenario.duration)},
     )
-    note = SubElement(
-        SubElement(experiment, "ssd:Annotations"),
-        "ssc:Annotation",
-        {"type": "com.opensimulationplatform"},
-    )
-    SubElement(
-        SubElement(note, "osp:Algorithm"),
-        "osp:FixedStepAlgorithm",
-        {"baseStepSize": repr(scenario.step)},
-    )
+    if not oms:
+        note = SubElement(
+            SubElement(experiment, "ssd:Annotations"),
+            "ssc:Annotation",
+            {"type": "com.opensimulationplatform"},
+        )
+        SubElement(
+            SubElement(note, "osp:Algorithm"),
+            "osp:FixedStepAlgorithm",
+            {"baseStepSize": repr(scenario.step)},
+        )
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
 
@@ -220,7 +274,7 @@ co-simulation master: the suite's, `vereniki-cosim run vereniki.ssp` (below).
 | `*.fmu`, `*_OspModelDescription.xml` | the FMUs (pythonfmu, FMI 2.0 CS), OSP-IS groups |
 | `OspSystemStructure.xml` | the system for OSP libcosim, start values as InitialValues |
 | `SystemStructure.ssd`, `vereniki.ssp` | the same as SSP 1.0 (the zip: FMUs in `resources/`) |
-{events_row}
+{events_row}{oms_row}
 ## libcosim (Python: libcosimpy)
 
 ```python
@@ -293,6 +347,51 @@ Without them the host fails to load the FMU (`undefined symbol: _Py_NoneStruct`)
 """
 
 
+_OMS_README = """
+## OMSimulator
+
+`{ssp}` is the system as OMSimulator reads it: identifier names, its own
+`org.openmodelica` SimulationInformation annotation (the fixed-step master `oms-ma` at the
+scenario's step) and no component annotations (it rejects them). OMSimulator is a C++ host: set
+the two lines of "Hosts that are not Python" first, then
+
+```bash
+OMSimulator {ssp}
+```
+
+Every output of the FMUs declares that it does not depend on an input at a communication point
+(`dependencies=""`), and each initial output lists what it is calculated from, so OMSimulator
+finds no algebraic loop in the closed loop.
+"""
+
+
+def _container_readme(scenario: Scenario, expose: list[tuple[str, str]], fmi_version: int) -> str:
+    outputs = ", ".join(f"`{inst}.{var}`" for inst, var in expose)
+    events = (
+        f" The scenario's {len(scenario.events)} timed event(s) are not in it (a container has"
+        " no place for them): run the system files for those."
+        if scenario.events
+        else ""
+    )
+    return f"""
+## One FMU: `{CONTAINER_NAME}`
+
+The whole system (plant, controller, allocator and their {len(scenario.system.connections)}
+connections) as one FMI {fmi_version}.0 co-simulation FMU, for tools that import a single FMU
+(Simulink, Dymola, OpenModelica, FMPy): built by fmu-manipulation-toolbox's `fmucontainer` from
+`{CONTAINER_JSON}`, which carries the scenario's start values. Its outputs: {outputs}.{events}
+
+```bash
+fmpy simulate {CONTAINER_NAME} --stop-time {scenario.duration} --output-interval {scenario.step}
+```
+
+It steps the FMUs side by side and exchanges values after each step (the suite's Jacobi
+master, `vereniki-cosim run FILE --algorithm jacobi`, does the same), but passes the initial
+outputs around the loop during initialization: its first steps differ slightly from the master's.
+A non-Python host needs the lines of "Hosts that are not Python" (the FMUs inside are pythonfmu).
+"""
+
+
 def _host_needs(fmus: list[Path]) -> str:
     """What the FMUs' ``resources/requirements.txt`` ask of the host's Python, in words."""
     extra = []
@@ -308,8 +407,18 @@ def _host_needs(fmus: list[Path]) -> str:
     return "numpy" + (", and " + "; ".join(extra) if extra else "")
 
 
-def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
+def export_scenario(
+    scenario: Scenario,
+    dest: Path | str,
+    hosts: tuple[str, ...] = (),
+    container: list[tuple[str, str]] | None = None,
+    container_fmi: int = 2,
+) -> list[Path]:
     """Write the folder for ``scenario`` into ``dest``; return the files written.
+
+    ``hosts`` adds an SSP variant for each engine named (:data:`HOSTS`): ``omsimulator``
+    writes :data:`OMS_SSP_NAME`. ``container`` (the (instance, output) pairs to expose)
+    also builds the whole system as one FMU (:mod:`.container`), FMI ``container_fmi``.
 
     Raises
     ------
@@ -331,11 +440,27 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
     ssd = dest / "SystemStructure.ssd"
     ssd.write_bytes(_ssd(scenario, values, prefix=""))
     ssp = dest / SSP_NAME
+    resources = list(written)  # the FMUs and their OspModelDescriptions
     with zipfile.ZipFile(ssp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", _ssd(scenario, values, prefix="resources/"))
-        for path in written:
+        for path in resources:
             z.write(path, f"resources/{path.name}")
     written += [structure, ssd, ssp]
+    unknown = sorted(set(hosts) - set(HOSTS))
+    if unknown:
+        raise ValueError(f"no SSP variant for {', '.join(unknown)} (known: {', '.join(HOSTS)})")
+    if "omsimulator" in hosts:
+        oms = dest / OMS_SSP_NAME
+        with zipfile.ZipFile(oms, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(
+                "SystemStructure.ssd",
+                _ssd(scenario, values, prefix="resources/", host="omsimulator"),
+            )
+            for path in resources:
+                z.write(path, f"resources/{path.name}")
+        written.append(oms)
+    if container is not None:
+        written += build_container(scenario, dest, container, container_fmi)
     if scenario.events:
         events = dest / "scenario.json"
         events.write_text(json.dumps(_libcosim_scenario(scenario), indent=2) + "\n")
@@ -356,12 +481,22 @@ def export_scenario(scenario: Scenario, dest: Path | str) -> list[Path]:
             if scenario.events
             else "",
             scenario_arg=" --scenario scenario.json" if scenario.events else "",
+            oms_row=f"| `{OMS_SSP_NAME}` | the same for OMSimulator (its master annotation) |\n"
+            if "omsimulator" in hosts
+            else "",
         )
+        + (_OMS_README.format(ssp=OMS_SSP_NAME) if "omsimulator" in hosts else "")
+        + (_container_readme(scenario, container, container_fmi) if container is not None else "")
     )
     written.append(readme)
     problems = validate_osp_system(structure) + validate_ssd(ssd.read_bytes())
-    with zipfile.ZipFile(ssp) as z:
-        problems += validate_ssd(z.read("SystemStructure.ssd"), f"{ssp.name}/SystemStructure.ssd")
+    for archive in [p for p in written if p.suffix == ".ssp"]:
+        with zipfile.ZipFile(archive) as z:
+            problems += validate_ssd(
+                z.read("SystemStructure.ssd"), f"{archive.name}/SystemStructure.ssd"
+            )
+    if container is not None:
+        problems += [f"{CONTAINER_NAME}: {p}" for p in fmu_problems(dest / CONTAINER_NAME)]
     if problems:
         raise ExportError("\n".join(problems))
     return written
