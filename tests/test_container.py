@@ -1,10 +1,8 @@
 """``export --container``: the whole paper-b loop as one FMU (fmu-manipulation-toolbox's
 ``fmucontainer``), standards-clean, run by FMPy's command line on a third party's machine.
 
-Against the suite's Jacobi master it differs only by its initialization: it passes the initial
-outputs around the loop before the first step, the master starts every input at its start value.
-Started from the same consistent initial inputs, the master gives the container's trajectory to
-the last bit; from the scenario's own start values the difference is measured and bounded.
+It steps its FMUs as the suite's Jacobi master does and initializes as it does (the initial
+outputs passed around the loop in initialization mode): the same trajectory to the bit.
 """
 
 from __future__ import annotations
@@ -51,12 +49,9 @@ def _fmpy_simulate(fmu: Path, out: Path) -> pd.DataFrame:
     return pd.read_csv(out)
 
 
-def _master(fmu_dir: Path, out: Path, sets: dict[str, str], duration: float) -> pd.DataFrame:
+def _master(fmu_dir: Path, out: Path, duration: float) -> pd.DataFrame:
     args = ["-q", "run", "paper-b", "--algorithm", "jacobi", "--duration", str(duration)]
-    args += ["--out", str(out), "--force", "--no-plots"]
-    for key, value in sets.items():
-        args += ["--set", f"{key}={value}"]
-    proc = run_cli(fmu_dir, *args)
+    proc = run_cli(fmu_dir, *args, "--out", str(out), "--force", "--no-plots")
     assert proc.returncode == 0, proc.stderr
     return pd.read_csv(out / "signals.csv")
 
@@ -92,55 +87,19 @@ def test_container_is_valid_and_exposes_the_loops_outputs(exported: Path) -> Non
     assert "## One FMU: `vereniki.fmu`" in (exported / "README.md").read_text()
 
 
-def test_container_runs_the_paper_run_close_to_the_master(
+def test_container_runs_the_paper_run_as_the_master_does(
     container_run: pd.DataFrame, fmu_dir: Path, tmp_path: Path
 ) -> None:
-    """From the scenario's start values: measured (paper-b, 107 s) 0.101 m at most in
-    position, 1.9e-3 rad in heading, 1.8 mm at the end, Table I's energy within 0.1 %."""
-    master = _master(fmu_dir, tmp_path / "master", {}, DURATION)
+    """Both step the FMUs side by side and exchange the values after each step, and both pass
+    the initial outputs around the loop before the first: the same trajectory, to the bit
+    (measured: 0 at every one of the 2 140 steps of paper-b, every exposed output)."""
+    master = _master(fmu_dir, tmp_path / "master", DURATION)
     assert len(container_run) == len(master) == round(DURATION / STEP) + 1
     np.testing.assert_allclose(container_run["time"], master["time"], atol=1e-9)
-    for axis in ("x", "y"):
-        gap = np.abs(container_run[f"pose.{axis}"] - master[f"plant.pose.{axis}"])
-        assert gap.max() < 0.15  # m, over the whole run
-        assert gap.iloc[-1] < 0.005  # m, at the end: both at the target
-        assert gap.iloc[1] > 0.0  # the first step already differs: initialization
-    psi = np.abs(container_run["pose.psi"] - master["plant.pose.psi"])
-    assert psi.max() < 3e-3
-    energy = container_run["energy.thrust_squared"].iloc[-1]
-    assert energy == pytest.approx(master["plant.energy.thrust_squared"].iloc[-1], rel=2e-3)
-
-
-def test_master_started_as_the_container_initializes_gives_its_trajectory(
-    exported: Path, container_run: pd.DataFrame, fmu_dir: Path, tmp_path: Path
-) -> None:
-    """The whole difference is the initialization: start every connected input at the
-    initial value of the output that feeds it (the fixed point the container reaches by
-    passing the values around; three passes for plant → controller → allocator → plant)."""
-    links = json.loads((exported / "vereniki-container.json").read_text())["link"]
-    instance = {"VerenikiPlant.fmu": "plant", "BacksteppingController.fmu": "controller"}
-    instance["ThrustAllocator.fmu"] = "allocator"
-    sets: dict[str, str] = {}
-    for _ in range(4):
-        first = _master(fmu_dir, tmp_path / "init", sets, STEP).iloc[0]
-        found = {}
-        for src, out, dst, inp in links:
-            value = first[f"{instance[src]}.{out}"]
-            found[f"{instance[dst]}.{inp}"] = (
-                str(bool(value)).lower()
-                if out.endswith("ok") or "_ok." in out
-                else repr(float(value))
-            )
-        if found == sets:
-            break
-        sets = found
-    else:
-        pytest.fail("the initial values reached no fixed point")
-    master = _master(fmu_dir, tmp_path / "consistent", sets, DURATION)
     for name in EXPOSED:
-        instance_name = "allocator" if name.startswith("tul.") else "plant"
+        instance = "allocator" if name.startswith("tul.") else "plant"
         np.testing.assert_allclose(
-            container_run[name], master[f"{instance_name}.{name}"], rtol=1e-12, atol=1e-9
+            container_run[name], master[f"{instance}.{name}"], rtol=1e-12, atol=1e-9, err_msg=name
         )
 
 

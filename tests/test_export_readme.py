@@ -98,23 +98,38 @@ def test_every_vereniki_cosim_command_runs(exported: Path, fmu_dir: Path, tmp_pa
         pd.testing.assert_frame_equal(got, expected)
 
 
-def test_the_fmpy_command_runs(exported: Path, tmp_path: Path) -> None:
-    [command] = _commands((exported / "README.md").read_text(), "fmpy")
-    args = command.split()[1:]
+def _fmpy(command: str, folder: Path, out: Path) -> pd.DataFrame:
+    """``fmpy ARGS`` as the README prints it, run in ``folder``, its result to ``out``."""
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "fmpy.cli",
-            *args,
-            "--output-file",
-            str(tmp_path / "p.csv"),
-        ],
-        cwd=exported,
+        [sys.executable, "-m", "fmpy.cli", *command.split()[1:], "--output-file", str(out)],
+        cwd=folder,
         capture_output=True,
         text=True,
         timeout=600,
         check=False,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert len(pd.read_csv(tmp_path / "p.csv")) > 1
+    return pd.read_csv(out)
+
+
+def test_the_fmpy_command_runs(exported: Path, tmp_path: Path) -> None:
+    [command] = _commands((exported / "README.md").read_text(), "fmpy")
+    assert len(_fmpy(command, exported, tmp_path / "p.csv")) > 1
+
+
+def test_the_container_command_runs(fmu_dir: Path, tmp_path: Path) -> None:
+    """With ``--container --for omsimulator`` the README adds the container's FMPy command
+    (run here) and OMSimulator's (not installed here: its file is checked in
+    ``tests/test_ssp_export.py``)."""
+    folder = tmp_path / "paper-a"
+    proc = run_cli(
+        fmu_dir, "-q", "export", "paper-a", str(folder), "--container", "--for", "omsimulator"
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    readme = (folder / "README.md").read_text()
+    blocks = re.findall(r"```bash\n(.*?)```", readme, flags=re.S)
+    [container] = [b.strip() for b in blocks if b.startswith("fmpy simulate vereniki.fmu")]
+    assert "OMSimulator vereniki-omsimulator.ssp" in readme
+    run = _fmpy(container, folder, tmp_path / "c.csv")
+    assert list(run.columns)[:4] == ["time", "pose.x", "pose.y", "pose.psi"]
+    assert len(run) == 2141  # 107 s at 0.05 s, and t = 0

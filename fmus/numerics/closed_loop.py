@@ -57,9 +57,20 @@ def simulate(
     p_state = plant.initial_state(p_model, 0.0, rng)
     c_state = backstepping.controller_init()
     out = plant.outputs(p_model, p_state)
-    a_state = allocation.initial_state(a_model, out.jet_angle)
     ref_pose, ref_vel = np.array(reference, dtype=float), np.zeros(3)
-    thrust_cmd, angle_cmd = np.zeros(3), np.zeros(3)
+    # Initialization as a co-simulation master does it, passing the initial outputs around the
+    # loop: the controller's first sample (dt = 0, its state left at the start) and the
+    # allocation (d_init not latched) from the plant's initial outputs give the first commands.
+    c_in = backstepping.ControllerInputs(
+        out.pose_meas, out.velocity_meas, out.tau_c, ref_pose, ref_vel, out.gnss_ok
+    )
+    _, c_out = backstepping.control_step(c_model, c_state, c_in, 0.0)
+    a_in = allocation.AllocatorInputs.of(
+        c_out.tau_cmd, out.pose_meas[:2], ref_pose[:2], out.jet_ok, out.jet_angle
+    )
+    a_state = allocation.initial_state(a_model, out.jet_angle)
+    a_state, a_out = allocation.step(a_model, a_state, a_in, latch=False)
+    thrust_cmd, angle_cmd = a_out.thrust_cmd, a_out.angle_cmd
 
     rec = {
         name: np.zeros((n + 1, k))
@@ -98,8 +109,7 @@ def simulate(
             rec[name][k] = value
         gnss[k] = o.gnss_ok
 
-    est0 = np.concatenate([out.pose_meas, out.velocity_meas, np.zeros(3)])
-    record(0, out, est0, np.zeros(3), 1.0)
+    record(0, out, c_out.estimate, c_out.tau_cmd, a_out.p)
     for k in range(n):
         p_state = plant.step(p_model, p_state, thrust_cmd, angle_cmd, k * step + step, rng)
         out = plant.outputs(p_model, p_state)

@@ -421,7 +421,8 @@ class Execution:
                 feed[2] = new
 
     def initialize(self) -> None:
-        """Instantiate, set start values, initialize, and make the first transfer."""
+        """Instantiate, set start values, exchange the initial values, initialize, and make the
+        first transfer."""
         for sim in self.system.simulators:
             self.slaves[sim.name] = Slave(sim.name, sim)
         # Resolved once: per source, its connected outputs in one grouped order; per target,
@@ -466,6 +467,7 @@ class Execution:
             for target, feeds in self._feeds.items()
         }
         self._steppers = {n: slave.stepper() for n, slave in self.slaves.items()}
+        self._exchange_initial_values()
         for name in self.order:
             self.slaves[name].call("exitInitializationMode", t0)
         for name in self.order:
@@ -475,6 +477,35 @@ class Execution:
         for name in self._watched:  # watched inputs: as fed
             self._outputs(name)
         self._notify()
+
+    def _exchange_initial_values(self) -> None:
+        """Pass the initial outputs along the connections, in initialization mode, until they
+        settle: each FMU leaves initialization from inputs consistent with what feeds them, not
+        from their start values (libcosim, ecos and fmu-manipulation-toolbox's container do the
+        same). The FMUs calculate an output read in initialization mode from what was set so
+        far; without a loop among the initial dependencies the values settle in at most one
+        pass per FMU, plus one to see it. A loop that does not settle is a
+        :class:`SimulationError`."""
+        passes = len(self.order) + 1
+        for _ in range(passes):
+            before = {n: list(v) for n, v in self.values.items()}
+            for name in self.order:
+                self._outputs(name)
+            if self.values == before:
+                return
+            for name in self.order:
+                self._feed(name)
+        changed = sorted(n for n, v in self.values.items() if v != before.get(n))
+        raise SimulationError(
+            ", ".join(changed),
+            self.t0,
+            "the initial exchange",
+            "no settled values",
+            [
+                f"[error] its initial outputs still changed after {passes} passes around the "
+                "connections: a loop among the FMUs' initial dependencies"
+            ],
+        )
 
     def _notify(self) -> None:
         for observer in self.observers:
