@@ -523,7 +523,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser(
-        "export", parents=[common], help="write a folder that libcosim, ecos and FMPy run"
+        "export",
+        parents=[common],
+        help="write a folder that libcosim, ecos, OMSimulator and FMPy run (or one FMU)",
     )
     p.add_argument("scenario", help="built-in name or path to a .toml file")
     p.add_argument("dir", type=Path, help="the folder to write")

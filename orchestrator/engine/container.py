@@ -8,11 +8,10 @@
   outputs (``output``), at the scenario's step;
 - ``vereniki.fmu``: the container built from it by ``fmucontainer`` (FMI 2.0 by default, or 3.0).
 
-The container steps its FMUs side by side and exchanges the values after each step, as the
-suite's Jacobi master does; during initialization it passes the initial outputs around the
-loop, which the master does not (its inputs keep their start values until the first step), so
-the first steps differ slightly (``docs/interop.md`` gives the measured difference). Timed
-events of a scenario have no place in a container and are not carried.
+The container steps its FMUs side by side, exchanges the values after each step and passes the
+initial outputs around the loop in initialization mode, as the suite's Jacobi master does: the
+same trajectory (``docs/interop.md``). Timed events of a scenario have no place in a container
+and are not carried.
 """
 
 from __future__ import annotations
@@ -33,6 +32,7 @@ __all__ = [
     "ContainerError",
     "build_container",
     "container_description",
+    "exposed_names",
 ]
 
 CONTAINER_NAME = "vereniki.fmu"
@@ -43,7 +43,7 @@ class ContainerError(RuntimeError):
     """The container cannot be described or built from this system."""
 
 
-def _exposed_names(expose: list[tuple[str, str]]) -> list[str]:
+def exposed_names(expose: list[tuple[str, str]]) -> list[str]:
     """The container's name of each exposed output: the variable's name, or
     ``instance.variable`` where two instances expose the same variable."""
     count = Counter(var for _, var in expose)
@@ -93,7 +93,7 @@ def container_description(scenario: Scenario, expose: Iterable[tuple[str, str]])
         ],
         "output": [
             [fmu_of[inst], var, name]
-            for (inst, var), name in zip(pairs, _exposed_names(pairs), strict=True)
+            for (inst, var), name in zip(pairs, exposed_names(pairs), strict=True)
         ],
         "start": start,
     }

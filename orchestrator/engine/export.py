@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import textwrap
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 from lxml import etree
 
 from .compliance import fmu_problems
-from .container import CONTAINER_JSON, CONTAINER_NAME, build_container
+from .container import CONTAINER_JSON, CONTAINER_NAME, build_container, exposed_names
 from .scenario import Scenario, start_values
 from .system import OSP_NS, Simulator, System
 
@@ -366,29 +367,38 @@ finds no algebraic loop in the closed loop.
 
 
 def _container_readme(scenario: Scenario, expose: list[tuple[str, str]], fmi_version: int) -> str:
-    outputs = ", ".join(f"`{inst}.{var}`" for inst, var in expose)
+    outputs = ", ".join(
+        f"`{name}` ({inst})" for (inst, _), name in zip(expose, exposed_names(expose), strict=True)
+    )
     events = (
         f" The scenario's {len(scenario.events)} timed event(s) are not in it (a container has"
         " no place for them): run the system files for those."
         if scenario.events
         else ""
     )
+    instances = ", ".join(s.name for s in scenario.system.simulators)
+    about = textwrap.fill(
+        f"The whole system ({instances} and their {len(scenario.system.connections)} "
+        f"connections) as one FMI {fmi_version}.0 co-simulation FMU, for tools that import a "
+        "single FMU (Simulink, Dymola, OpenModelica, FMPy): built by fmu-manipulation-toolbox's "
+        f"`fmucontainer` from `{CONTAINER_JSON}`, which carries the scenario's start values. Its "
+        f"outputs: {outputs}.{events}",
+        width=96,
+        break_on_hyphens=False,
+    )
     return f"""
 ## One FMU: `{CONTAINER_NAME}`
 
-The whole system (plant, controller, allocator and their {len(scenario.system.connections)}
-connections) as one FMI {fmi_version}.0 co-simulation FMU, for tools that import a single FMU
-(Simulink, Dymola, OpenModelica, FMPy): built by fmu-manipulation-toolbox's `fmucontainer` from
-`{CONTAINER_JSON}`, which carries the scenario's start values. Its outputs: {outputs}.{events}
+{about}
 
 ```bash
 fmpy simulate {CONTAINER_NAME} --stop-time {scenario.duration} --output-interval {scenario.step}
 ```
 
-It steps the FMUs side by side and exchanges values after each step (the suite's Jacobi
-master, `vereniki-cosim run FILE --algorithm jacobi`, does the same), but passes the initial
-outputs around the loop during initialization: its first steps differ slightly from the master's.
-A non-Python host needs the lines of "Hosts that are not Python" (the FMUs inside are pythonfmu).
+It steps the FMUs side by side, exchanges the values after each step and passes the initial
+outputs around the loop in initialization mode, as the suite's Jacobi master does
+(`vereniki-cosim run FILE --algorithm jacobi`: the same trajectory). A non-Python host needs
+the lines of "Hosts that are not Python" (the FMUs inside are pythonfmu).
 """
 
 
