@@ -353,26 +353,26 @@ class SuiteSlave(Fmi2Slave):
         """Calculate the outputs in initialization mode from the values set so far.
 
         FMI 2.0 lets an importer read an output in initialization mode (an InitialUnknown) and
-        expects it computed from the knowns its ``dependencies`` name: OMSimulator and
-        fmu-manipulation-toolbox's container pass values around a loop of FMUs that way. A value
-        that cannot be computed yet (an invalid parameter) is logged as a warning and the
-        output keeps its previous value; exit of initialization mode reports the error.
+        expects it computed from the knowns its ``dependencies`` name: libcosim, ecos,
+        OMSimulator, fmu-manipulation-toolbox's container and the suite's master pass values
+        around a loop of FMUs that way. A value that cannot be computed yet (an invalid
+        parameter) is logged once as a warning and the output keeps its previous value; exit of
+        initialization mode reports the error.
         """
         self._stale = False
         try:
             self.setup(getattr(self, "_start_time", 0.0))
+            return
         except ParameterError as err:
-            self.log(
-                f"{self.instance_name}: initial outputs not calculated, invalid parameter "
-                f"{'; '.join(map(str, err.problems))}",
-                Fmi2Status.warning,
-            )
-            self._stale = True
+            why = f"invalid parameter {'; '.join(map(str, err.problems))}"
         except Exception as err:
+            why = str(err)
+        self._stale = True
+        if why != getattr(self, "_init_warning", None):
+            self._init_warning = why
             self.log(
-                f"{self.instance_name}: initial outputs not calculated: {err}", Fmi2Status.warning
+                f"{self.instance_name}: initial outputs not calculated: {why}", Fmi2Status.warning
             )
-            self._stale = True
 
     def _fatal(self, message: str) -> None:
         """Log ``message`` as an error and make the coming exception safe for the host.
