@@ -138,6 +138,43 @@ def test_jacobi_delays_every_connection_by_one_step(toy_dir: Path, tmp_path: Pat
     np.testing.assert_allclose(rows[:, 4], 3 * H**2 * m * (m + 1), atol=1e-12)
 
 
+def test_initial_values_are_passed_around_before_the_first_step(
+    toy_dir: Path, tmp_path: Path
+) -> None:
+    """In initialization mode the master passes the initial outputs along the connections
+    until they settle: the gain leaves initialization with u = 1 from the constant source, so
+    its initial output is already 2 (it would be 0 with u at its start value)."""
+    for fmu in sorted(toy_dir.glob("*.fmu")):
+        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    sims = [("one", "ToyAffine.fmu", None), ("gain", "ToyGain.fmu", None)]
+    initial = {"one": {"k": 0.0, "b": 1.0}, "gain": {"k": 2.0}}
+    system = _system(tmp_path / "init.xml", sims, [("one", "y", "gain", "u")], initial)
+    for algorithm in ("gauss-seidel", "jacobi"):
+        result = _run(
+            tmp_path, system=str(system), step=H, duration=0.3, algorithm=algorithm,
+            record={"gain": ["u", "y"]},
+        )  # fmt: skip
+        assert np.array(result["rows"])[0].tolist() == [0.0, 1.0, 2.0], algorithm
+
+
+def test_a_loop_that_does_not_settle_at_initialization_is_reported(
+    toy_dir: Path, tmp_path: Path
+) -> None:
+    for fmu in sorted(toy_dir.glob("*.fmu")):
+        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    sims = [("a", "ToyAffine.fmu", None), ("b", "ToyAffine.fmu", None)]
+    initial = {"a": {"k": 2.0, "b": 1.0}, "b": {"k": 2.0}}
+    links = [("a", "y", "b", "u"), ("b", "y", "a", "u")]  # y_a = 2 y_b + 1, y_b = 2 y_a
+    system = _system(tmp_path / "loop.xml", sims, links, initial)
+    result = _run(tmp_path, system=str(system), step=H, duration=0.3, record={"a": ["y"]})
+    error = result["error"]
+    assert error is not None
+    assert error["function"] == "the initial exchange"
+    assert error["instance"] == "a, b"
+    assert "still changed after 3 passes around the connections" in error["message"]
+    assert "a loop among the FMUs' initial dependencies" in error["message"]
+
+
 def test_multi_rate_by_integer_step_ratio(toy_dir: Path, tmp_path: Path) -> None:
     result = _run(
         tmp_path,

@@ -487,15 +487,18 @@ class Execution:
         pass per FMU, plus one to see it. A loop that does not settle is a
         :class:`SimulationError`."""
         passes = len(self.order) + 1
-        for _ in range(passes):
+        moving: set[str] = set()  # whose outputs still changed after the first pass
+        for k in range(passes):
             before = {n: list(v) for n, v in self.values.items()}
             for name in self.order:
                 self._outputs(name)
             if self.values == before:
                 return
+            if k:
+                moving.update(n for n, v in self.values.items() if v != before.get(n))
             for name in self.order:
                 self._feed(name)
-        changed = sorted(n for n, v in self.values.items() if v != before.get(n))
+        changed = sorted(moving)
         raise SimulationError(
             ", ".join(changed),
             self.t0,
