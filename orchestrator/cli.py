@@ -463,6 +463,65 @@ def _cmd_capability(args: argparse.Namespace) -> int:
     return 0
 
 
+OSP_DP_SHIP_TRACK = (
+    ("Ship.q[1]", "Ship.q[2]"),
+    ("Reference Generator.x_ref", "Reference Generator.y_ref"),
+)
+"""The track ``osp`` plots when the case has these variables (OSP's dp-ship demo: NED north,
+east) and neither ``--track`` nor ``--reference`` is given."""
+
+
+def _pair(values: list[str] | None, option: str) -> tuple[str, str] | None:
+    if values is None:
+        return None
+    if len(values) != 2:
+        raise UsageError(option, [("", "give two variables: NORTH EAST (Ship.q[1] Ship.q[2])")])
+    return values[0], values[1]
+
+
+def _cmd_osp(args: argparse.Namespace) -> int:
+    from .engine.libcosim import LibcosimError, run_libcosim  # noqa: PLC0415 - libcosim only here
+    from .study.osp_plots import plot_osp_track  # noqa: PLC0415 - matplotlib only when drawing
+
+    if args.engine != "libcosim":
+        raise UsageError(
+            "--engine",
+            [("", f"{args.engine}: not yet (FMI 1.0 in the suite's master); use libcosim")],
+        )
+    track, reference = _pair(args.track, "--track"), _pair(args.reference, "--reference")
+    record = list(args.record or [])
+    for pair in (track, reference):  # what is plotted is recorded
+        record += [v for v in (pair or ()) if v not in record]
+    if track is None and reference is None:  # plotted if the case has them (every output
+        track, reference = OSP_DP_SHIP_TRACK  # is recorded when nothing is named)
+    try:
+        run = run_libcosim(args.system, args.duration, args.scenario, record or None)
+    except LibcosimError as err:
+        print(f"osp: {err}", file=sys.stderr)
+        return 1
+    out = args.out or Path("runs") / f"osp-{Path(args.system).parent.name or 'case'}"
+    out.mkdir(parents=True, exist_ok=True)
+    signals = out / "signals.csv"
+    run.signals.to_csv(signals, index=False, float_format="%.17g")
+    written = [signals]
+    have = set(run.signals.columns)
+    if track is not None and set(track) <= have and (reference is None or set(reference) <= have):
+        title = f"{Path(args.system).name}" + (
+            f", {Path(args.scenario).name}" if args.scenario else ""
+        )
+        written.append(plot_osp_track(run.signals, track, out / "track.png", reference, title))
+    if not args.quiet:
+        for note in run.notes:
+            print(f"note: {note}")
+        print(
+            f"ran {run.duration:g} s at {run.step:g} s in libcosim in {run.wall_time:.1f} s "
+            f"(real-time factor {run.duration / max(run.wall_time, 1e-9):.1f}); files written:"
+        )
+        for path in written:
+            print(f"  {path}")
+    return 0
+
+
 def _cmd_animate(args: argparse.Namespace) -> int:
     from .study.animation import animate_run  # noqa: PLC0415 - matplotlib only when drawing
 
@@ -628,6 +687,28 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=150, help="frames, evenly in time (default 150)")
     p.add_argument("--fps", type=int, default=15, help="frames a second (default 15)")
     p.set_defaults(func=_cmd_animate)
+    p = sub.add_parser(
+        "osp",
+        parents=[common],
+        help="run an OSP case (OspSystemStructure.xml, OSP scenario JSON) in libcosim: record, "
+        "plot the track",
+    )
+    p.add_argument("system", type=Path, help="the case's OspSystemStructure.xml")
+    p.add_argument("--scenario", type=Path, help="an OSP scenario JSON (libcosim's format)")
+    p.add_argument("--duration", type=float, help="[s] (default: the scenario's end)")
+    p.add_argument("--out", type=Path, help="folder of signals.csv and track.png")
+    p.add_argument(
+        "--record", nargs="+", metavar="SIMULATOR.VARIABLE",
+        help="Reals to record besides the track's (default: every Real output)",
+    )  # fmt: skip
+    p.add_argument("--track", nargs=2, metavar=("NORTH", "EAST"), help="position variables")
+    p.add_argument(
+        "--reference", nargs=2, metavar=("NORTH", "EAST"), help="reference position variables"
+    )
+    p.add_argument(
+        "--engine", choices=("libcosim", "master"), default="libcosim", help="default libcosim"
+    )
+    p.set_defaults(func=_cmd_osp)
     sub.add_parser(
         "bench", help="time every engine on the same FMUs (benchmarks/bench.py; see its --help)"
     )

@@ -1,0 +1,202 @@
+"""Run any OSP case (an ``OspSystemStructure.xml``, optionally with an OSP scenario JSON) in OSP's
+libcosim through libcosimpy, recording chosen variables at every macro step.
+
+libcosim 0.11 refuses a system file without ``<Algorithm>fixedStep</Algorithm>``, which many
+published cases lack (OSP's own dp-ship demo among them): :func:`run_libcosim` then runs a copy
+with the element added after ``<BaseStepSize>``, in a temporary folder beside links to the
+case's files, and says so in :attr:`LibcosimRun.notes`; the case's own file is never changed.
+
+Knows nothing of what the FMUs compute: variables are named ``<simulator>.<variable>``, as in
+the system file and the FMUs' model descriptions (FMI 1.0 or 2.0: libcosim reads both).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from lxml import etree
+
+from .system import OSP_NS
+
+__all__ = ["NS_PER_S", "LibcosimError", "LibcosimRun", "run_libcosim"]
+
+NS_PER_S = 1_000_000_000
+_Q = f"{{{OSP_NS}}}"
+
+
+class LibcosimError(RuntimeError):
+    """The case cannot be run as asked: a missing engine, file, simulator or variable."""
+
+
+@dataclass
+class LibcosimRun:
+    """A finished run: the recorded signals (``time`` [s] and one column per variable)."""
+
+    signals: pd.DataFrame
+    system: Path
+    scenario: Path | None
+    duration: float
+    step: float
+    wall_time: float
+    notes: list[str] = field(default_factory=list)
+
+
+def _read_case(system: Path) -> tuple[Any, float]:
+    """The parsed system file and its base step [s]."""
+    if not system.is_file():
+        raise LibcosimError(f"{system}: no such system file")
+    try:
+        root = etree.parse(str(system)).getroot()
+    except etree.XMLSyntaxError as err:
+        raise LibcosimError(f"{system}: not valid XML: {err}") from None
+    if root.tag != f"{_Q}OspSystemStructure":
+        raise LibcosimError(f"{system}: not an OspSystemStructure.xml (root <{root.tag}>)")
+    base = root.findtext(f"{_Q}BaseStepSize")
+    if base is None:
+        raise LibcosimError(f"{system}: no <BaseStepSize>")
+    return root, float(base)
+
+
+def _with_fixed_step(system: Path, root: Any, work: Path) -> Path:
+    """A copy of ``system`` with ``<Algorithm>fixedStep</Algorithm>``, in ``work``, beside links
+    to every other file of the case's folder (the FMUs, their OSP model descriptions)."""
+    for entry in system.parent.iterdir():
+        if entry.name != system.name:
+            os.symlink(entry.resolve(), work / entry.name)
+    algorithm = etree.Element(f"{_Q}Algorithm")
+    algorithm.text = "fixedStep"
+    base = root.find(f"{_Q}BaseStepSize")
+    base.addnext(algorithm)
+    algorithm.tail = base.tail
+    copy = work / system.name
+    etree.ElementTree(root).write(str(copy), xml_declaration=True, encoding="UTF-8")
+    return copy
+
+
+def _scenario_end(scenario: Path) -> float | None:
+    try:
+        data = json.loads(scenario.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise LibcosimError(f"{scenario}: not a readable scenario JSON: {err}") from None
+    end = data.get("end") if isinstance(data, dict) else None
+    return float(end) if isinstance(end, int | float) else None
+
+
+def run_libcosim(
+    system: Path | str,
+    duration: float | None = None,
+    scenario: Path | str | None = None,
+    record: Sequence[str] | None = None,
+) -> LibcosimRun:
+    """Run the case for ``duration`` seconds (default: the scenario's ``end``).
+
+    ``record`` names ``<simulator>.<variable>`` (default: every output of every simulator);
+    the recording has one row at the start and one after every macro step.
+
+    Raises
+    ------
+    LibcosimError
+        Without libcosimpy, for a missing or malformed file, an unknown simulator or variable
+        (each named, with what exists), no duration, or a step libcosim refuses.
+    """
+    try:
+        from libcosimpy.CosimEnums import CosimVariableCausality  # noqa: PLC0415
+        from libcosimpy.CosimExecution import CosimExecution  # noqa: PLC0415
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: PLC0415
+        from libcosimpy.CosimManipulator import CosimManipulator  # noqa: PLC0415
+        from libcosimpy.CosimObserver import CosimObserver  # noqa: PLC0415
+    except ImportError:
+        raise LibcosimError(
+            "libcosim is not installed: pip install libcosimpy (the project's [osp] extra)"
+        ) from None
+
+    system = Path(system).resolve()
+    scenario_path = Path(scenario).resolve() if scenario is not None else None
+    root, step = _read_case(system)
+    if scenario_path is not None and duration is None:
+        duration = _scenario_end(scenario_path)
+    if duration is None or not duration > 0.0:
+        raise LibcosimError('give a duration > 0 (--duration), or a scenario with an "end"')
+    notes: list[str] = []
+    with tempfile.TemporaryDirectory(prefix="vereniki_osp_") as tmp:
+        config = system
+        if root.find(f"{_Q}Algorithm") is None:
+            config = _with_fixed_step(system, root, Path(tmp))
+            notes.append(
+                f"{system.name} has no <Algorithm>: ran a copy with "
+                "<Algorithm>fixedStep</Algorithm> (libcosim 0.11 needs it)"
+            )
+        log_output_level(CosimLogLevel.ERROR)
+        execution = CosimExecution.from_osp_config_file(str(config))
+        slaves = {s.name.decode(): s.index for s in execution.slave_infos()}
+        variables = {
+            name: {v.name.decode(): v for v in execution.slave_variables(index)}
+            for name, index in slaves.items()
+        }
+        wanted = (
+            list(record)
+            if record
+            else [
+                f"{name}.{var}"
+                for name, vs in variables.items()
+                for var, v in vs.items()
+                if v.causality == CosimVariableCausality.OUTPUT.value and v.type == 0
+            ]
+        )
+        columns = _resolve(wanted, variables)
+        observer = CosimObserver.create_last_value()
+        execution.add_observer(observer)
+        if scenario_path is not None:
+            if not scenario_path.is_file():
+                raise LibcosimError(f"{scenario_path}: no such scenario file")
+            manager = CosimManipulator.create_scenario_manager()
+            execution.add_manipulator(manager)
+            if not execution.load_scenario(manager, str(scenario_path)):
+                raise LibcosimError(f"{scenario_path}: libcosim refused the scenario")
+        readers = [(slaves[sim], variables[sim][var].reference) for sim, var in columns]
+        steps = round(duration / step)
+        rows: list[list[float]] = []
+        start = time.perf_counter()
+        for k in range(steps + 1):
+            if k and not execution.step(1):
+                raise LibcosimError(f"libcosim failed at step {k} (t = {k * step:g} s)")
+            now = execution.status().current_time / NS_PER_S
+            rows.append(
+                [now, *(observer.last_real_values(index, [ref])[0] for index, ref in readers)]
+            )
+        wall = time.perf_counter() - start
+    names = ["time", *(f"{sim}.{var}" for sim, var in columns)]
+    signals = pd.DataFrame(rows, columns=names)
+    return LibcosimRun(signals, system, scenario_path, steps * step, step, wall, notes)
+
+
+def _resolve(wanted: Sequence[str], variables: dict[str, dict[str, Any]]) -> list[tuple[str, str]]:
+    """(simulator, variable) of each ``<simulator>.<variable>``; every unknown one named."""
+    found: list[tuple[str, str]] = []
+    problems: list[str] = []
+    for item in wanted:
+        sim = next(
+            (s for s in sorted(variables, key=len, reverse=True) if item.startswith(f"{s}.")), None
+        )
+        if sim is None:
+            problems.append(f"{item}: no simulator (simulators: {', '.join(variables)})")
+            continue
+        var = item[len(sim) + 1 :]
+        v = variables[sim].get(var)
+        if v is None:
+            problems.append(f"{item}: {sim} has no variable {var}")
+        elif v.type != 0:
+            problems.append(f"{item}: not a Real variable (only Reals are recorded)")
+        else:
+            found.append((sim, var))
+    if problems:
+        raise LibcosimError("cannot record " + "; ".join(problems))
+    return found
