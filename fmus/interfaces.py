@@ -379,11 +379,16 @@ CONTROLLER_INPUTS = (
 INITIAL_ESTIMATE: Dependencies = {
     "error": ("pose_meas.{axis}", "reference.{axis}"),
     **{f"estimate.{a.name}": (f"pose_meas.{a.name}",) for a in POSE},
-    **{f"estimate.{a.name}": (f"velocity_meas.{a.name}",) for a in VELOCITY},
+    **{
+        f"estimate.{a}": ("velocity_meas.u", "velocity_meas.v", "pose_meas.psi", "velocity_frame")
+        for a in ("u", "v")
+    },
+    "estimate.r": ("velocity_meas.r",),
     **{f"estimate.{a}": () for a in ("bx", "by", "bn")},
 }
 """Every controller's initial error and estimate: the measurement (the observer starts at the
-first step's inputs), no bias yet."""
+first step's inputs), in the body frame (an earth-frame velocity rotated by the measured
+heading), no bias yet."""
 
 
 class MpcSignals:

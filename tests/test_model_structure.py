@@ -41,6 +41,7 @@ _ALLOCATOR_INPUTS = {
     "jet_angle.A": 0.3, "jet_angle.B": 1.2, "jet_angle.C": -2.0,
 }  # fmt: skip
 _OBSERVED = {"observer": 1, "mass_error": 0.1}
+_EARTH = {"force_frame": 1, "velocity_frame": 1}  # loads and rates in {I}
 
 POINTS: dict[str, list[tuple[dict[str, Any], dict[str, Any]]]] = {
     "VerenikiPlant": [
@@ -68,9 +69,18 @@ POINTS: dict[str, list[tuple[dict[str, Any], dict[str, Any]]]] = {
     "BacksteppingController": [
         ({}, _CONTROLLER_INPUTS),
         ({"variant": 2, **_OBSERVED}, _CONTROLLER_INPUTS),
+        (_EARTH, _CONTROLLER_INPUTS),
     ],
-    "ModelBasedPidController": [({}, _CONTROLLER_INPUTS), (_OBSERVED, _CONTROLLER_INPUTS)],
-    "ModelBasedMpcController": [({}, _CONTROLLER_INPUTS), (_OBSERVED, _CONTROLLER_INPUTS)],
+    "ModelBasedPidController": [
+        ({}, _CONTROLLER_INPUTS),
+        (_OBSERVED, _CONTROLLER_INPUTS),
+        (_EARTH, _CONTROLLER_INPUTS),
+    ],
+    "ModelBasedMpcController": [
+        ({}, _CONTROLLER_INPUTS),
+        (_OBSERVED, _CONTROLLER_INPUTS),
+        (_EARTH, _CONTROLLER_INPUTS),
+    ],
     "ThrustAllocator": [
         ({}, _ALLOCATOR_INPUTS),
         ({"tul.enabled": True, "tul.d_init": 20.0, "tul.a": 2.0}, _ALLOCATOR_INPUTS),

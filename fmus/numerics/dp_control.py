@@ -16,8 +16,8 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TypeVar
+from dataclasses import dataclass, replace
+from typing import Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,8 @@ from .platform import D_AG, D_DC, D_DG, DRAG, M11, M33
 from .records import evolve
 
 __all__ = [
+    "BODY",
+    "EARTH",
     "MEASUREMENTS",
     "MODEL_KNOWNS",
     "ControllerInputs",
@@ -40,12 +42,22 @@ __all__ = [
     "Estimator",
     "ModelOptions",
     "bias_in_body",
+    "command_out",
     "estimate",
     "guarded",
+    "inputs_in_body",
 ]
 
 
-MODEL_KNOWNS = ("mass_error", "m11", "m33", "drag", "d_AG", "d_DG", "d_DC", "coriolis")
+BODY, EARTH = 0, 1
+"""The frames a controller's loads and velocities may come and go in (``force_frame``,
+``velocity_frame``): the law works in the body frame {B}; an earth-frame signal is rotated by
+the heading on the way in and out (another vendor's allocator or observer may work in {I})."""
+
+MODEL_KNOWNS = (
+    "mass_error", "m11", "m33", "drag", "d_AG", "d_DG", "d_DC", "coriolis", "force_frame",
+    "velocity_frame",
+)  # fmt: skip
 """The estimated model's parameters (:class:`ModelOptions`) a law's first command is computed
 through; the observer's do not count at initialization (it starts at the first step's inputs)."""
 
@@ -72,6 +84,20 @@ class ModelOptions(ParamSet):
     d_DC: float = param(D_DC, unit="m", gt=0.0, doc="distance from D to B, C (drag model)")
     coriolis: bool = param(True, doc="the model (and the law) include the Coriolis load c(nu)")
     observer: int = param(0, ge=0, le=1, doc="0 = measurements straight to the law, 1 = EKF")
+    force_frame: int = param(
+        BODY,
+        ge=0,
+        le=1,
+        doc="frame of tau_cmd (out) and tau_c (in): 0 = body {B}, 1 = earth {I} (Fx north, "
+        "Fy east; rotated by the measured heading)",
+    )
+    velocity_frame: int = param(
+        BODY,
+        ge=0,
+        le=1,
+        doc="frame of velocity_meas and reference.u/v/r: 0 = body velocity (u, v, r), 1 = earth "
+        "rates (dx/dt, dy/dt, dpsi/dt; rotated by the measured, resp. the reference, heading)",
+    )
     bias_feedforward: bool = param(
         True, doc="with the observer on, cancel its bias estimate in tau_des"
     )
@@ -170,9 +196,52 @@ class ControllerOutputs:
         return math.isfinite(self.lyapunov) and all_finite(vectors)
 
 
+class _HasOptions(Protocol):
+    @property
+    def options(self) -> ModelOptions: ...
+
+
 StateT = TypeVar("StateT")
-ModelT = TypeVar("ModelT")
+ModelT = TypeVar("ModelT", bound=_HasOptions)
 OutputsT = TypeVar("OutputsT", bound=ControllerOutputs)
+
+
+def _planar(vector: NDArray[np.float64], psi: float, sign: float) -> NDArray[np.float64]:
+    """(x, y) of ``vector`` rotated by ``sign``·ψ, its third component kept."""
+    c, s = math.cos(psi), sign * math.sin(psi)
+    x, y = float(vector[0]), float(vector[1])
+    return np.array([c * x - s * y, s * x + c * y, float(vector[2])])
+
+
+def inputs_in_body(options: ModelOptions, inputs: ControllerInputs) -> ControllerInputs:
+    """The inputs in the body frame the laws work in, from the frames ``options`` names: an
+    earth-frame ``tau_c`` or velocity rotated by R(ψ)ᵀ (the reference velocity by the
+    reference heading)."""
+    if options.force_frame == BODY and options.velocity_frame == BODY:
+        return inputs
+    psi = float(inputs.pose_meas[2])
+    earth_velocity = options.velocity_frame == EARTH
+    return replace(
+        inputs,
+        tau_c=_planar(inputs.tau_c, psi, -1.0) if options.force_frame == EARTH else inputs.tau_c,
+        velocity_meas=(
+            _planar(inputs.velocity_meas, psi, -1.0) if earth_velocity else inputs.velocity_meas
+        ),
+        reference_velocity=(
+            _planar(inputs.reference_velocity, float(inputs.reference_pose[2]), -1.0)
+            if earth_velocity
+            else inputs.reference_velocity
+        ),
+    )
+
+
+def command_out(options: ModelOptions, outputs: OutputsT, psi: float) -> OutputsT:
+    """``outputs`` with ``tau_cmd`` in the frame ``options`` names (R(ψ)·τ in {I})."""
+    if options.force_frame == BODY:
+        return outputs
+    return replace(outputs, tau_cmd=_planar(outputs.tau_cmd, psi, 1.0))
+
+
 Step = Callable[[ModelT, StateT, ControllerInputs, float], tuple[StateT, OutputsT]]
 
 
@@ -189,8 +258,10 @@ def guarded(step: Step[ModelT, StateT, OutputsT]) -> Step[ModelT, StateT, Output
         model: ModelT, state: StateT, inputs: ControllerInputs, dt: float
     ) -> tuple[StateT, OutputsT]:
         inputs.check()
+        options = model.options
         with np.errstate(over="ignore", invalid="ignore"):
-            new_state, outputs = step(model, state, inputs, dt)
+            new_state, outputs = step(model, state, inputs_in_body(options, inputs), dt)
+            outputs = command_out(options, outputs, float(inputs.pose_meas[2]))
         if not outputs.finite():
             name, value = inputs.largest()
             raise InputError(

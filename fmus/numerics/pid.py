@@ -172,7 +172,7 @@ INITIAL_DEPENDENCIES = {
         *MEASUREMENTS, *_STIFFNESS, "surge.zeta", "sway.zeta", "yaw.zeta", "force_max",
         "torque_max", *MODEL_KNOWNS,
     ),
-    "lyapunov": (*MEASUREMENTS, *_STIFFNESS, "mass_error", "m11", "m33"),
+    "lyapunov": (*MEASUREMENTS, *_STIFFNESS, "mass_error", "m11", "m33", "velocity_frame"),
     **INITIAL_ESTIMATE,
 }  # fmt: skip
 """What the first sample computes each output from: the PD part and its saturation (the
@@ -189,6 +189,11 @@ class PidModel:
     k_d: NDArray[np.float64]  # [1/s]
     k_i: NDArray[np.float64]  # [1/s³]
     mass: NDArray[np.float64]  # diagonal of M̂ [kg, kg, kg·m²]
+
+    @property
+    def options(self) -> ModelOptions:
+        """The estimated model's options (frames, observer): the estimated model's."""
+        return self.estimated.options
 
     @classmethod
     def from_params(cls, params: PidParams) -> PidModel:
