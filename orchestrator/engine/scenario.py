@@ -220,14 +220,14 @@ def _is_system_file(path: Path) -> bool:
     return path.suffix in SYSTEM_SUFFIXES or (path / "SystemStructure.ssd").is_file()
 
 
-def _system_as_scenario(path: Path) -> dict[str, Any]:
+def _system_as_scenario(path: Path, fmu_dirs: tuple[Path, ...]) -> dict[str, Any]:
     """A system file run as it stands (what ``vereniki-cosim export`` wrote): its start values
     (InitialValues, the SSP's first ParameterSet) as they are, its end time (the SSP's
     DefaultExperiment, OSP's EndTime) as the duration, the target and the seed read back from
     the controller's ``reference.*``, the allocator's ``tul.radius`` and the plant's ``seed``
     where the system sets them (the scenario would otherwise reset them to its defaults)."""
     try:
-        system = read_system(path, (DEFAULT_FMU_DIR,))
+        system = read_system(path, fmu_dirs)
     except SystemError as err:
         raise ScenarioError(str(path), [("system", p) for p in err.problems]) from None
     values = {sim.name: sim.initial_values for sim in system.simulators}
@@ -251,24 +251,26 @@ def _system_as_scenario(path: Path) -> dict[str, Any]:
 
 def load_scenario(
     source: str | Path,
-    fmu_dirs: tuple[Path, ...] = (DEFAULT_FMU_DIR,),
+    fmu_dirs: tuple[Path, ...] | None = None,
     overrides: dict[str, Any] | None = None,
 ) -> Scenario:
     """Load a built-in scenario by name, or a TOML file; apply ``overrides``, then validate.
 
     ``overrides`` maps ``instance.variable`` to a value (the CLI's ``--set``), or the top-level
-    keys ``duration``, ``step``, ``algorithm``, ``seed``.
+    keys ``duration``, ``step``, ``algorithm``, ``seed``. ``fmu_dirs`` are where the system's
+    FMUs are looked for (default: :data:`DEFAULT_FMU_DIR` as it is at the call).
 
     Raises
     ------
     ScenarioError
         Listing every problem, each with its key path.
     """
+    dirs = fmu_dirs if fmu_dirs is not None else (DEFAULT_FMU_DIR,)
     builtins = builtin_scenarios()
     path = builtins.get(str(source)) or Path(source)
     name = path.stem
     if _is_system_file(path):
-        data = _system_as_scenario(path)
+        data = _system_as_scenario(path, dirs)
     elif path.is_dir():
         raise ScenarioError(
             str(source),
@@ -287,7 +289,7 @@ def load_scenario(
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
             raise ScenarioError(str(path), [("", f"not valid TOML: {err}")]) from None
     apply_overrides(data, overrides or {})
-    return _validate(data, name, path)
+    return _validate(data, name, path, dirs)
 
 
 OVERRIDE_TOP = ("duration", "step", "algorithm", "seed")
@@ -341,13 +343,15 @@ def _shapes(data: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[str, str]]
     return kept, problems
 
 
-def _validate(data: dict[str, Any], name: str, path: Path) -> Scenario:
+def _validate(
+    data: dict[str, Any], name: str, path: Path, fmu_dirs: tuple[Path, ...]
+) -> Scenario:
     data, problems = _shapes(data)
     problems += _unknown(data, _TOP, "")
     system_key = data.get("system", "default")
     system_path = system_file(system_key, path.parent)
     try:
-        system = read_system(system_path, (DEFAULT_FMU_DIR,))
+        system = read_system(system_path, fmu_dirs)
     except SystemError as err:
         raise ScenarioError(str(path), problems + [("system", p) for p in err.problems]) from None
     instances = [s.name for s in system.simulators]
