@@ -343,9 +343,7 @@ def _shapes(data: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[str, str]]
     return kept, problems
 
 
-def _validate(
-    data: dict[str, Any], name: str, path: Path, fmu_dirs: tuple[Path, ...]
-) -> Scenario:
+def _validate(data: dict[str, Any], name: str, path: Path, fmu_dirs: tuple[Path, ...]) -> Scenario:
     data, problems = _shapes(data)
     problems += _unknown(data, _TOP, "")
     system_key = data.get("system", "default")
