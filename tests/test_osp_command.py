@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -16,7 +17,8 @@ import pytest
 
 from .conftest import ROOT, run_cli
 
-CASE = ROOT.parent / "shared" / "thirdparty" / "osp-dp-ship"
+CASE = Path(os.environ.get("OSP_DP_SHIP", ROOT.parent / "shared" / "thirdparty" / "osp-dp-ship"))
+"""OSP's dp-ship demo (its FMUs and files): ``$OSP_DP_SHIP``, or beside the repository."""
 SYSTEM = CASE / "OspSystemStructure.xml"
 pytestmark = [
     pytest.mark.slow,

@@ -19,7 +19,8 @@ import pytest
 
 from .conftest import ROOT, run_cli
 
-CASE = ROOT.parent / "shared" / "thirdparty" / "osp-dp-ship"
+CASE = Path(os.environ.get("OSP_DP_SHIP", ROOT.parent / "shared" / "thirdparty" / "osp-dp-ship"))
+"""OSP's dp-ship demo (its FMUs and files): ``$OSP_DP_SHIP``, or beside the repository."""
 EXAMPLE = ROOT / "examples" / "osp-dp-ship"
 pytestmark = [
     pytest.mark.fmu,

@@ -343,13 +343,15 @@ def _shapes(data: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[str, str]]
     return kept, problems
 
 
-def _validate(data: dict[str, Any], name: str, path: Path, fmu_dirs: tuple[Path, ...]) -> Scenario:
+def _validate(
+    data: dict[str, Any], name: str, path: Path, fmu_dirs: tuple[Path, ...] | None = None
+) -> Scenario:
     data, problems = _shapes(data)
     problems += _unknown(data, _TOP, "")
     system_key = data.get("system", "default")
     system_path = system_file(system_key, path.parent)
     try:
-        system = read_system(system_path, fmu_dirs)
+        system = read_system(system_path, fmu_dirs or (DEFAULT_FMU_DIR,))
     except SystemError as err:
         raise ScenarioError(str(path), problems + [("system", p) for p in err.problems]) from None
     instances = [s.name for s in system.simulators]
