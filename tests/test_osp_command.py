@@ -86,6 +86,16 @@ def test_mistakes_are_one_clear_message(
     assert "Traceback" not in err
 
 
+def test_a_faulty_scenario_names_its_bad_events(tmp_path: Path) -> None:
+    """OSP's own ``faulty.json`` ("contains a couple of errors"): libcosim only refuses it."""
+    code, _, err = _osp(
+        tmp_path, str(SYSTEM), "--scenario", str(CASE / "scenarios" / "faulty.json")
+    )
+    assert code == 1
+    assert "faulty.json: event 8 (t = 210 s): Reference Generator has no variable 'hello'" in err
+    assert "Traceback" not in err
+
+
 def test_a_missing_system_file_is_named(tmp_path: Path) -> None:
     code, _, err = _osp(tmp_path, str(tmp_path / "nowhere.xml"), "--duration", "1")
     assert code == 1

@@ -81,13 +81,42 @@ def _with_fixed_step(system: Path, root: Any, work: Path) -> Path:
     return copy
 
 
-def _scenario_end(scenario: Path) -> float | None:
+def _read_scenario(scenario: Path) -> dict[str, Any]:
+    if not scenario.is_file():
+        raise LibcosimError(f"{scenario}: no such scenario file")
     try:
         data = json.loads(scenario.read_text())
     except (OSError, json.JSONDecodeError) as err:
         raise LibcosimError(f"{scenario}: not a readable scenario JSON: {err}") from None
-    end = data.get("end") if isinstance(data, dict) else None
+    if not isinstance(data, dict) or not isinstance(data.get("events", []), list):
+        raise LibcosimError(f'{scenario}: a scenario is an object with a list of "events"')
+    return data
+
+
+def _scenario_end(data: dict[str, Any]) -> float | None:
+    end = data.get("end")
     return float(end) if isinstance(end, int | float) else None
+
+
+def _scenario_problems(data: dict[str, Any], variables: dict[str, dict[str, Any]]) -> list[str]:
+    """Each event of an OSP scenario whose model or variable the system lacks, named (libcosim
+    only says it refused the file)."""
+    defaults = data.get("defaults", {}) if isinstance(data.get("defaults"), dict) else {}
+    problems = []
+    for k, event in enumerate(data.get("events", []), 1):
+        if not isinstance(event, dict):
+            problems.append(f"event {k}: not an object")
+            continue
+        model = event.get("model", defaults.get("model"))
+        name, at = event.get("variable"), event.get("time")
+        where = f"event {k} (t = {at} s)"
+        if model not in variables:
+            problems.append(f"{where}: no simulator {model!r} (simulators: {', '.join(variables)})")
+        elif name not in variables[model]:
+            problems.append(f"{where}: {model} has no variable {name!r}")
+        if not isinstance(at, int | float):
+            problems.append(f"{where}: no time")
+    return problems
 
 
 def run_libcosim(
@@ -121,8 +150,9 @@ def run_libcosim(
     system = Path(system).resolve()
     scenario_path = Path(scenario).resolve() if scenario is not None else None
     root, step = _read_case(system)
-    if scenario_path is not None and duration is None:
-        duration = _scenario_end(scenario_path)
+    events = _read_scenario(scenario_path) if scenario_path is not None else None
+    if events is not None and duration is None:
+        duration = _scenario_end(events)
     if duration is None or not duration > 0.0:
         raise LibcosimError('give a duration > 0 (--duration), or a scenario with an "end"')
     notes: list[str] = []
@@ -154,9 +184,10 @@ def run_libcosim(
         columns = _resolve(wanted, variables)
         observer = CosimObserver.create_last_value()
         execution.add_observer(observer)
-        if scenario_path is not None:
-            if not scenario_path.is_file():
-                raise LibcosimError(f"{scenario_path}: no such scenario file")
+        if scenario_path is not None and events is not None:
+            problems = _scenario_problems(events, variables)
+            if problems:
+                raise LibcosimError(f"{scenario_path.name}: " + "; ".join(problems))
             manager = CosimManipulator.create_scenario_manager()
             execution.add_manipulator(manager)
             if not execution.load_scenario(manager, str(scenario_path)):
