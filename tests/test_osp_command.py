@@ -96,6 +96,17 @@ def test_a_faulty_scenario_names_its_bad_events(tmp_path: Path) -> None:
     assert "Traceback" not in err
 
 
+def test_a_missing_fmu_is_named(tmp_path: Path) -> None:
+    """The example's system file without the FMUs beside it (a user who skipped a step)."""
+    system = tmp_path / "OspSystemStructure.xml"
+    system.write_text((ROOT / "examples" / "osp-dp-ship" / "OspSystemStructure.xml").read_text())
+    code, _, err = _osp(tmp_path, str(system), "--duration", "1")
+    assert code == 1
+    assert "simulator DP Controller: BacksteppingController.fmu not found beside" in err
+    assert "simulator Ship: OSOM.fmu not found beside" in err
+    assert "Traceback" not in err
+
+
 def test_a_missing_system_file_is_named(tmp_path: Path) -> None:
     code, _, err = _osp(tmp_path, str(tmp_path / "nowhere.xml"), "--duration", "1")
     assert code == 1

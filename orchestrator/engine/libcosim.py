@@ -62,6 +62,14 @@ def _read_case(system: Path) -> tuple[Any, float]:
     base = root.findtext(f"{_Q}BaseStepSize")
     if base is None:
         raise LibcosimError(f"{system}: no <BaseStepSize>")
+    missing = [
+        f"simulator {sim.get('name')}: {sim.get('source')} not found beside {system.name}"
+        for sim in root.iter(f"{_Q}Simulator")
+        if "://" not in (sim.get("source") or "")
+        and not (system.parent / (sim.get("source") or "")).is_file()
+    ]
+    if missing:
+        raise LibcosimError(f"{system}: " + "; ".join(missing))
     return root, float(base)
 
 
@@ -165,7 +173,10 @@ def run_libcosim(
                 "<Algorithm>fixedStep</Algorithm> (libcosim 0.11 needs it)"
             )
         log_output_level(CosimLogLevel.ERROR)
-        execution = CosimExecution.from_osp_config_file(str(config))
+        try:
+            execution = CosimExecution.from_osp_config_file(str(config))
+        except AssertionError as err:  # libcosimpy's way of saying libcosim refused the file
+            raise LibcosimError(f"{system}: libcosim cannot load it: {err}") from None
         slaves = {s.name.decode(): s.index for s in execution.slave_infos()}
         variables = {
             name: {v.name.decode(): v for v in execution.slave_variables(index)}
