@@ -81,6 +81,12 @@ def _run(tmp_path: Path, **config: Any) -> dict[str, Any]:
     return result
 
 
+def _copy_toys(toy_dir: Path, dest: Path) -> None:
+    """The built toy FMUs beside a test's system file."""
+    for fmu in sorted(toy_dir.glob("*.fmu")):
+        (dest / fmu.name).write_bytes(fmu.read_bytes())
+
+
 def _chain(tmp_path: Path, toy_dir: Path, source_step: float | None = None) -> Path:
     sims = [
         ("source", "ToySource.fmu", source_step),
@@ -94,8 +100,7 @@ def _chain(tmp_path: Path, toy_dir: Path, source_step: float | None = None) -> P
         ("gain2", "y", "integrator", "u"),
     ]
     initial = {"gain1": {"k": 2.0}, "gain2": {"k": 3.0}}
-    for fmu in sorted(toy_dir.glob("*.fmu")):
-        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    _copy_toys(toy_dir, tmp_path)
     return _system(tmp_path / "chain.xml", sims, links, initial)
 
 
@@ -144,8 +149,7 @@ def test_initial_values_are_passed_around_before_the_first_step(
     """In initialization mode the master passes the initial outputs along the connections
     until they settle: the gain leaves initialization with u = 1 from the constant source, so
     its initial output is already 2 (it would be 0 with u at its start value)."""
-    for fmu in sorted(toy_dir.glob("*.fmu")):
-        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    _copy_toys(toy_dir, tmp_path)
     sims = [("one", "ToyAffine.fmu", None), ("gain", "ToyGain.fmu", None)]
     initial = {"one": {"k": 0.0, "b": 1.0}, "gain": {"k": 2.0}}
     system = _system(tmp_path / "init.xml", sims, [("one", "y", "gain", "u")], initial)
@@ -160,8 +164,7 @@ def test_initial_values_are_passed_around_before_the_first_step(
 def test_a_loop_that_does_not_settle_at_initialization_is_reported(
     toy_dir: Path, tmp_path: Path
 ) -> None:
-    for fmu in sorted(toy_dir.glob("*.fmu")):
-        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    _copy_toys(toy_dir, tmp_path)
     sims = [("a", "ToyAffine.fmu", None), ("b", "ToyAffine.fmu", None)]
     initial = {"a": {"k": 2.0, "b": 1.0}, "b": {"k": 2.0}}
     links = [("a", "y", "b", "u"), ("b", "y", "a", "u")]  # y_a = 2 y_b + 1, y_b = 2 y_a
@@ -191,8 +194,7 @@ def test_multi_rate_by_integer_step_ratio(toy_dir: Path, tmp_path: Path) -> None
 
 
 def test_events_set_inputs_at_their_time(toy_dir: Path, tmp_path: Path) -> None:
-    for fmu in sorted(toy_dir.glob("*.fmu")):
-        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    _copy_toys(toy_dir, tmp_path)
     system = _system(tmp_path / "one.xml", [("g", "ToyGain.fmu", None)], [], {"g": {"k": 5.0}})
     result = _run(
         tmp_path,
@@ -214,8 +216,7 @@ def test_an_unchanged_input_is_not_set_again_but_an_event_rearms_it(
     # g1.y is constant (its u is unconnected, 0), so the master sets g2.u once and then skips
     # it. An event writes 2 into g2.u at 0.5 s: the connection must win again at that step's
     # feed, exactly as when every input is set at every step (the skip is re-armed).
-    for fmu in sorted(toy_dir.glob("*.fmu")):
-        (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    _copy_toys(toy_dir, tmp_path)
     sims = [("g1", "ToyGain.fmu", None), ("g2", "ToyGain.fmu", None)]
     system = _system(tmp_path / "two.xml", sims, [("g1", "y", "g2", "u")], {"g2": {"k": 5.0}})
     result = _run(

@@ -26,6 +26,7 @@ from ..interfaces import CONTROLLER_INPUTS
 from .errors import InputError, Problem, all_finite
 from .geometry import column_positions
 from .hydrodynamics import calm_water_jacobian, calm_water_load
+from .kinematics import rotation
 from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
 from .parameters import ParamSet, group, param
 from .platform import D_AG, D_DC, D_DG, DRAG, M11, M33
@@ -206,11 +207,11 @@ ModelT = TypeVar("ModelT", bound=_HasOptions)
 OutputsT = TypeVar("OutputsT", bound=ControllerOutputs)
 
 
-def _planar(vector: NDArray[np.float64], psi: float, sign: float) -> NDArray[np.float64]:
-    """(x, y) of ``vector`` rotated by ``sign``·ψ, its third component kept."""
-    c, s = math.cos(psi), sign * math.sin(psi)
-    x, y = float(vector[0]), float(vector[1])
-    return np.array([c * x - s * y, s * x + c * y, float(vector[2])])
+def _planar(vector: NDArray[np.float64], psi: float) -> NDArray[np.float64]:
+    """(x, y) of ``vector`` turned by R(ψ) (:func:`~.kinematics.rotation`), its third
+    component kept."""
+    x, y = rotation(psi) @ vector[:2]
+    return np.array([x, y, float(vector[2])])
 
 
 def inputs_in_body(options: ModelOptions, inputs: ControllerInputs) -> ControllerInputs:
@@ -223,12 +224,12 @@ def inputs_in_body(options: ModelOptions, inputs: ControllerInputs) -> Controlle
     earth_velocity = options.velocity_frame == EARTH
     return replace(
         inputs,
-        tau_c=_planar(inputs.tau_c, psi, -1.0) if options.force_frame == EARTH else inputs.tau_c,
+        tau_c=_planar(inputs.tau_c, -psi) if options.force_frame == EARTH else inputs.tau_c,
         velocity_meas=(
-            _planar(inputs.velocity_meas, psi, -1.0) if earth_velocity else inputs.velocity_meas
+            _planar(inputs.velocity_meas, -psi) if earth_velocity else inputs.velocity_meas
         ),
         reference_velocity=(
-            _planar(inputs.reference_velocity, float(inputs.reference_pose[2]), -1.0)
+            _planar(inputs.reference_velocity, -float(inputs.reference_pose[2]))
             if earth_velocity
             else inputs.reference_velocity
         ),
@@ -239,7 +240,7 @@ def command_out(options: ModelOptions, outputs: OutputsT, psi: float) -> Outputs
     """``outputs`` with ``tau_cmd`` in the frame ``options`` names (R(ψ)·τ in {I})."""
     if options.force_frame == BODY:
         return outputs
-    return replace(outputs, tau_cmd=_planar(outputs.tau_cmd, psi, 1.0))
+    return replace(outputs, tau_cmd=_planar(outputs.tau_cmd, psi))
 
 
 Step = Callable[[ModelT, StateT, ControllerInputs, float], tuple[StateT, OutputsT]]
