@@ -10,7 +10,9 @@ RESULT: {"rows": [[t, values...], ...], "watched": the same rows read through
 
 from __future__ import annotations
 
+import atexit
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -65,3 +67,10 @@ def main(config_path: str, out_path: str) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1], sys.argv[2])
+    # The toy FMUs are bare pythonfmu FMUs, without the suite's exit guard (fmus/fmi/teardown):
+    # pythonfmu 0.7's use-after-free at exit aborted this process, rarely, with "corrupted
+    # double-linked list" after its results were written. End as the command line does.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    atexit._run_exitfuncs()
+    os._exit(0)
