@@ -14,6 +14,8 @@ from fmus.numerics.errors import InputError, ParameterError
 from fmus.numerics.kinematics import rotation
 from fmus.numerics.parameters import from_flat
 
+from .numerics.numerics_support import SHIP
+
 START_ETA = np.array([-20.0, -20.0, math.radians(-20.0)])
 START_NU = np.array([0.1, -0.1, -0.01])
 ZERO3 = np.zeros(3)
@@ -33,6 +35,9 @@ TUNED = {
 }
 
 
+VESSELS = {"platform": {}, "ship": SHIP, "ship with drag": {**SHIP, "drag": 9000.0}}
+
+
 def _model(**flat: object) -> bs.ControllerModel:
     return bs.ControllerModel.from_params(from_flat(bs.ControllerParams, flat))
 
@@ -48,14 +53,15 @@ def _rk4(f, x, h):  # type: ignore[no-untyped-def]
 # ------------------------------------------------------------------ analytic derivatives
 
 
+@pytest.mark.parametrize("vessel", list(VESSELS))
 @pytest.mark.parametrize("variant", [1, 2])
 @pytest.mark.parametrize("moving", [False, True])
 @pytest.mark.parametrize("with_bias", [False, True])
 def test_analytic_derivatives_match_finite_differences(
-    variant: int, moving: bool, with_bias: bool
+    vessel: str, variant: int, moving: bool, with_bias: bool
 ) -> None:
     """Along a smooth, noise-free trajectory of the model itself, τ̇_des and ζ̇ are exact."""
-    model = _model(variant=variant)
+    model = _model(variant=variant, **VESSELS[vessel])
     nu_r = np.array([0.3, -0.2, 0.004]) if moving else ZERO3
     bias_i = np.array([3000.0, -2000.0, 40_000.0]) if with_bias else None
 
@@ -79,7 +85,7 @@ def test_analytic_derivatives_match_finite_differences(
         ds = np.empty(10)
         ds[:2] = rotation(eta[2]) @ nu[:2]
         ds[2] = nu[2]
-        ds[3:6] = load / np.array([model.m11, model.m11, model.m33])
+        ds[3:6] = load / model.mass
         ds[6:8] = rotation(eta_r[2]) @ nu_r[:2]
         ds[8] = nu_r[2]
         ds[9] = 1.0
@@ -132,7 +138,7 @@ def _exact_loop(
         ds = np.zeros(12)
         ds[:2] = rotation(eta[2]) @ nu[:2]
         ds[2] = nu[2]
-        ds[3:6] = load / np.array([model.m11, model.m11, model.m33])
+        ds[3:6] = load / model.mass
         if case_a:
             ds[6:9] = (tau_cmd - tau) / tau_time
         else:
@@ -151,8 +157,10 @@ def _exact_loop(
     return np.arange(n) * dt, np.array(lyap), np.array(errors)
 
 
-def test_case_a_lyapunov_decreases_and_errors_converge() -> None:
-    _, lyap, err = _exact_loop(_model(variant=1), duration=300.0, dt=0.02)
+@pytest.mark.parametrize("vessel", list(VESSELS))
+def test_case_a_lyapunov_decreases_and_errors_converge(vessel: str) -> None:
+    """On the controller's own model, for the platform and for a ship (m22 ≠ m11, damping)."""
+    _, lyap, err = _exact_loop(_model(variant=1, **VESSELS[vessel]), duration=300.0, dt=0.02)
     # Sampling at 50 Hz against a 1.25 s force lag: V_f decreases at every sample (no tolerance).
     assert np.all(np.diff(lyap) < 0.0)
     assert lyap[-1] < 1e-9 * lyap[0]

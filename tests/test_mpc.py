@@ -30,6 +30,7 @@ from fmus.numerics.parameters import from_flat
 from fmus.numerics.platform import D_AG, D_DC, D_DG, THRUST_MAX
 
 from .conftest import ROOT, run_cli, run_fmus
+from .numerics.numerics_support import SHIP
 from .test_controller_fmu import (
     H,
     bad_runs,
@@ -72,14 +73,15 @@ def _jet_force_ratio(tau: np.ndarray, available: np.ndarray) -> float:
 # ------------------------------------------------------------------ the law, by hand
 
 
+@pytest.mark.parametrize("vessel", [{}, SHIP], ids=["platform", "ship"])
 @pytest.mark.parametrize("coriolis", [True, False])
 @pytest.mark.parametrize("mass_error", [0.0, -0.4])
 def test_feedback_linearisation_gives_the_planned_inertial_acceleration(
-    coriolis: bool, mass_error: float
+    vessel: dict[str, float], coriolis: bool, mass_error: float
 ) -> None:
     """On the controller's own model, τ = T(ψ)·a − h makes G accelerate at a in {I}:
-    d/dt(R(ψ)ν) = R(ψ)(ν̇ + r·J·ν) with M̂ν̇ = τ + q̂(ν) + ĉ(ν)."""
-    model = _model(coriolis=coriolis, mass_error=mass_error)
+    d/dt(R(ψ)ν) = R(ψ)(ν̇ + r·J·ν) with M̂ν̇ = τ + h(ν) (drag, damping, ĉ)."""
+    model = _model(coriolis=coriolis, mass_error=mass_error, **vessel)
     rng = np.random.default_rng(3)
     for _ in range(20):
         psi = rng.uniform(-math.pi, math.pi)
@@ -87,8 +89,8 @@ def test_feedback_linearisation_gives_the_planned_inertial_acceleration(
         a = rng.normal(0.0, [0.05, 0.05, 1e-3])
         est = [1.0, 2.0, psi, *nu, 0.0, 0.0, 0.0]
         _, h = mbm.mpc_state(model, est, [0.0] * 3, [0.0] * 3, [0.0] * 3)
-        tau = np.array([*(model.m11 * rotation(psi).T @ a[:2]), model.m33 * a[2]]) - h
-        nu_dot = (tau + model.hydro(nu)) / np.array([model.m11, model.m11, model.m33])
+        tau = model.solver.input_matrix(psi) @ a - h
+        nu_dot = (tau + model.hydro(nu)) / model.mass
         transport = nu[2] * np.array([-nu[1], nu[0]])  # r·J·ν
         accel_i = rotation(psi) @ (nu_dot[:2] + transport)
         np.testing.assert_allclose(accel_i, a[:2], rtol=1e-9, atol=1e-12)
@@ -105,7 +107,7 @@ def test_the_state_holds_the_actual_acceleration_of_the_measured_load() -> None:
     np.testing.assert_allclose(s[:2, 1], rotation(psi) @ nu[:2], rtol=1e-12)
     assert s[2, 1] == pytest.approx(nu[2])
     np.testing.assert_allclose(
-        s[:2, 2], rotation(psi) @ (tau_c[:2] + h[:2]) / model.m11, rtol=1e-12
+        s[:2, 2], rotation(psi) @ ((tau_c[:2] + h[:2]) / model.mass[:2]), rtol=1e-12
     )
     assert s[2, 2] == pytest.approx((tau_c[2] + h[2]) / model.m33, rel=1e-12)
 

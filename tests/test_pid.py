@@ -30,6 +30,7 @@ from fmus.numerics.kinematics import rotation
 from fmus.numerics.parameters import from_flat, specs
 
 from .conftest import ROOT, run_fmus
+from .numerics.numerics_support import SHIP
 from .test_backstepping import _rk4, angle, load3, vec3, vel3
 from .test_controller_fmu import (
     INPUTS,
@@ -80,13 +81,13 @@ def _exact_loop(
     **flat: object,
 ) -> Loop:
     """Closed loop on the nominal model: the plant is M ν̇ = q̂(ν) + ĉ(ν) + τ (+ a constant
-    load ``load_i`` = (F_x, F_y in {I}, N_z)) with the controller's nominal m11, m33 (its
+    load ``load_i`` = (F_x, F_y in {I}, N_z)) with the controller's nominal M̂ (its
     ``mass_error`` applies to the controller only), τ = τ_cmd held over the sample (no jet
     lag). The controller samples every ``dt``; the plant takes one RK4 step per sample.
     """
     model = _model(**flat)
     plant = _model(**{**flat, "mass_error": 0.0}).estimated
-    mass = np.array([plant.m11, plant.m11, plant.m33])
+    mass = plant.mass
     load = None if load_i is None else np.array(load_i)
     state = pid.controller_init()
     s = np.concatenate([np.array(eta0), START_NU])
@@ -357,12 +358,7 @@ def test_model_options_are_the_backstepping_controllers() -> None:
     nu = np.array([0.4, -0.3, 0.02])
     np.testing.assert_array_equal(model.estimated.hydro(nu), reference.hydro(nu))
     obs, ref_obs = model.estimated.observer, reference.observer
-    assert (obs.params, obs.m11, obs.m33, obs.drag) == (
-        ref_obs.params,
-        ref_obs.m11,
-        ref_obs.m33,
-        ref_obs.drag,
-    )
+    assert (obs.params, obs.vessel) == (ref_obs.params, ref_obs.vessel)
 
 
 @pytest.mark.parametrize(
@@ -623,3 +619,15 @@ def test_inputs_that_overflow_the_law_are_refused() -> None:
             bs.ControllerInputs(far, START_NU, ZERO3, ZERO3, ZERO3),
             0.05,
         )
+
+
+def test_a_ship_model_converges_as_the_platform_does() -> None:
+    """m22 ≠ m11, linear damping, no drag (a ship; the controller's M̂ = the plant's): the gains
+    are per unit mass, so the loop converges from the paper's start as on the platform, only
+    later: the command saturates at the same 60 kN on a vessel 3.4 times heavier.
+    Measured: within 0.52 m after 150 s (the platform: 0.66 m after 60 s), 0.027 m at 400 s."""
+    loop = _exact_loop(400.0, **SHIP)
+    d = loop.distance()
+    assert d[loop.at(150.0) :].max() < 1.0
+    assert d[-1] < 0.05
+    assert np.degrees(np.abs(loop.error[-1000:, 2])).max() < 0.2

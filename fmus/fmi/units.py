@@ -73,6 +73,8 @@ UNITS: dict[str, Unit] = {
         Unit("N", kg=1, m=1, s=-2, display=(DisplayUnit("kN", factor=1e-3),)),
         Unit("N.m", kg=1, m=2, s=-2, display=(DisplayUnit("kN.m", factor=1e-3),)),
         Unit("N.s", kg=1, m=1, s=-1),
+        Unit("N.s/m", kg=1, s=-1),
+        Unit("N.m.s", kg=1, m=2, s=-1),
         Unit("N2.s", kg=2, m=2, s=-3, display=(DisplayUnit("kN2.s", factor=1e-6),)),
         Unit("J", kg=1, m=2, s=-2, display=(DisplayUnit("kWh", factor=1.0 / 3.6e6),)),
         Unit("N.s2/m2", kg=1, m=-1),

@@ -37,7 +37,6 @@ from .dp_control import (
     estimate,
     guarded,
 )
-from .hydrodynamics import coriolis_jacobian_rows, coriolis_load, drag_jacobian_rows, drag_load
 from .kinematics import wrap_angle
 from .observer import ObserverState
 from .parameters import ParamSet, group, inline, param
@@ -244,10 +243,9 @@ def _law(
 ) -> _Terms:
     """:func:`law` on Python floats (it runs at every sample)."""
     g = model.params.gains
-    options = model.options
     s_gain = g.k + g.k1
     c_u, c_v = g.c_u, g.c_v
-    m11, m33 = model.m11, model.m33
+    m11, m22, m33 = model.m11, model.m22, model.m33
     x, y, psi = eta
     u, v, r = nu
     x_r, y_r, psi_r = eta_r
@@ -263,25 +261,19 @@ def _law(
     z_u, z_v = ue + s_gain * rho0, ve + s_gain * rho1
     z_r = re + g.c_psi * psi_e
 
-    h0, h1, h2 = drag_load(options.drag, model.position_rows, u, v, r, 0.0, 0.0)
-    jac = drag_jacobian_rows(options.drag, model.position_rows, u, v, r, 0.0, 0.0)
-    if options.coriolis:  # ĉ(ν) and its Jacobian
-        c0, c1 = coriolis_load(m11, u, v, r)
-        h0, h1 = h0 + c0, h1 + c1
-        for row, add in zip(jac, coriolis_jacobian_rows(m11, u, v, r), strict=False):
-            row[:] = [a + b for a, b in zip(row, add, strict=True)]
+    (h0, h1, h2), jac = model.vessel.load_rows(u, v, r)  # ĥ(ν) and ∂ĥ/∂ν
     t0, t1, t2 = tau_c
     b0, b1, b2 = (0.0, 0.0, 0.0) if bias_b is None else bias_b
     if bias_b is None:
         load = (h0 + t0, h1 + t1, h2 + t2)
     else:
         load = (h0 + t0 + b0, h1 + t1 + b1, h2 + t2 + b2)
-    nd0, nd1, nd2 = load[0] / m11, load[1] / m11, load[2] / m33  # ν̇ along the model
+    nd0, nd1, nd2 = load[0] / m11, load[1] / m22, load[2] / m33  # ν̇ along the model
     k_r, k_psi = g.c_psi + g.c_r, g.lambda_psi + g.c_r * g.c_psi
     lp_u, lp_v = g.lambda_p + c_u * s_gain, g.lambda_p + c_v * s_gain
     tau_des = [
         -h0 + m11 * (-(s_gain + c_u) * ue - s_gain * d0 - lp_u * rho0),
-        -h1 + m11 * (-(s_gain + c_v) * ve - s_gain * d1 - lp_v * rho1),
+        -h1 + m22 * (-(s_gain + c_v) * ve - s_gain * d1 - lp_v * rho1),
         -h2 - m33 * (k_r * re + k_psi * psi_e),
     ]
     rd0, rd1 = ue + d0 + r * rho1, ve + d1 + r * -rho0  # ρ̇
@@ -289,7 +281,7 @@ def _law(
     hd0, hd1, hd2 = (row[0] * nd0 + row[1] * nd1 + row[2] * nd2 for row in jac)  # ḣ
     tau_des_dot = [
         -hd0 + m11 * (-(s_gain + c_u) * nd0 - s_gain * dd0 - lp_u * rd0),
-        -hd1 + m11 * (-(s_gain + c_v) * nd1 - s_gain * dd1 - lp_v * rd1),
+        -hd1 + m22 * (-(s_gain + c_v) * nd1 - s_gain * dd1 - lp_v * rd1),
         -hd2 - m33 * (k_r * nd2 + k_psi * re),
     ]
     if bias_b is not None:
@@ -309,10 +301,10 @@ def _law(
         z=[z_u, z_v, z_r],
         tau_des=tau_des,
         tau_des_dot=tau_des_dot,
-        zeta=[z_u / m11, z_v / m11, z_r / m33],
+        zeta=[z_u / m11, z_v / m22, z_r / m33],
         zeta_dot=[
             (nd0 + s_gain * rd0) / m11,
-            (nd1 + s_gain * rd1) / m11,
+            (nd1 + s_gain * rd1) / m22,
             (nd2 + g.c_psi * re) / m33,
         ],
         nu_dot=[nd0, nd1, nd2],

@@ -5,8 +5,9 @@ The backstepping controller (:mod:`.backstepping`), the model-based PID (:mod:`.
 model-based MPC (:mod:`.model_based_mpc`) read the same inputs (:class:`ControllerInputs`: the
 measured pose and velocity, the actual control load τ_c, the reference), publish the same
 outputs (:class:`ControllerOutputs`), assume the same model of the platform
-(:class:`ModelOptions` → :class:`EstimatedModel`: M̂ = (1 + e_m)·diag(m11, m11, m33), the Morison
-drag q̂ with zero current, the Coriolis load ĉ) and estimate the state the same way
+(:class:`ModelOptions` → :class:`EstimatedModel`: M̂ = (1 + e_m)·diag(m11, m22, m33), the
+Morison drag q̂ with zero current, an optional linear damping, the Coriolis load ĉ; see
+:mod:`.vessel_model`) and estimate the state the same way
 (:func:`estimate`: the measurements, or the EKF of :mod:`.observer`). A controller step is a
 function ``step(model, state, inputs, dt) -> (state, outputs)`` wrapped by :func:`guarded`.
 """
@@ -25,12 +26,12 @@ from numpy.typing import NDArray
 from ..interfaces import CONTROLLER_INPUTS
 from .errors import InputError, Problem, all_finite
 from .geometry import column_positions
-from .hydrodynamics import calm_water_jacobian, calm_water_load
 from .kinematics import rotation
 from .observer import ObserverModel, ObserverParams, ObserverState, observer_init, observer_step
 from .parameters import ParamSet, group, param
 from .platform import D_AG, D_DC, D_DG, DRAG, M11, M33
 from .records import evolve
+from .vessel_model import VesselModel
 
 __all__ = [
     "BODY",
@@ -56,8 +57,8 @@ BODY, EARTH = 0, 1
 the heading on the way in and out (another vendor's allocator or observer may work in {I})."""
 
 MODEL_KNOWNS = (
-    "mass_error", "m11", "m33", "drag", "d_AG", "d_DG", "d_DC", "coriolis", "force_frame",
-    "velocity_frame",
+    "mass_error", "m11", "m22", "m33", "d11", "d22", "d33", "drag", "d_AG", "d_DG", "d_DC",
+    "coriolis", "force_frame", "velocity_frame",
 )  # fmt: skip
 """The estimated model's parameters (:class:`ModelOptions`) a law's first command is computed
 through; the observer's do not count at initialization (it starts at the first step's inputs)."""
@@ -75,10 +76,22 @@ class ModelOptions(ParamSet):
     mass_error: float = param(
         0.0, gt=-1.0, doc="relative error e_m of the mass estimate: m_hat = (1 + e_m) m"
     )
-    m11: float = param(M11, unit="kg", gt=0.0, doc="nominal surge/sway mass m + 3 m_a")
+    m11: float = param(M11, unit="kg", gt=0.0, doc="nominal surge mass m + 3 m_a")
+    m22: float = param(
+        0.0,
+        unit="kg",
+        ge=0.0,
+        doc="nominal sway mass (mass plus sway added mass); 0 = the same as m11 (Vereniki)",
+    )
     m33: float = param(M33, unit="kg.m2", gt=0.0, doc="nominal yaw inertia I_zz + m_a sum r^2")
+    d11: float = param(0.0, unit="N.s/m", ge=0.0, doc="linear surge damping (0: none)")
+    d22: float = param(0.0, unit="N.s/m", ge=0.0, doc="linear sway damping (0: none)")
+    d33: float = param(0.0, unit="N.m.s", ge=0.0, doc="linear yaw damping (0: none)")
     drag: float = param(
-        DRAG, unit="N.s2/m2", ge=0.0, doc="nominal Morison drag constant k_d of one column"
+        DRAG,
+        unit="N.s2/m2",
+        ge=0.0,
+        doc="nominal Morison drag constant k_d of one column (0: no Morison term)",
     )
     d_AG: float = param(D_AG, unit="m", gt=0.0, doc="distance from G to column A (drag model)")
     d_DG: float = param(D_DG, unit="m", gt=0.0, doc="distance from G to D (drag model)")
@@ -111,10 +124,11 @@ class EstimatedModel:
 
     options: ModelOptions
     m11: float  # m̂11 = (1 + e_m)·m11 [kg]
+    m22: float  # m̂22 = (1 + e_m)·m22 (m11 when m22 = 0) [kg]
     m33: float  # m̂33 = (1 + e_m)·m33 [kg·m²]
     positions: NDArray[np.float64]  # column positions in {B} [m], (3, 2)
+    vessel: VesselModel  # M̂, the damping, the drag and ĉ
     observer: ObserverModel
-    position_rows: list[list[float]]  # positions.tolist(), for the laws
 
     @classmethod
     def from_options(cls, options: ModelOptions) -> EstimatedModel:
@@ -122,18 +136,30 @@ class EstimatedModel:
         scale = 1.0 + options.mass_error
         positions = column_positions(options.d_AG, options.d_DG, options.d_DC)
         m11, m33 = scale * options.m11, scale * options.m33
-        observer = ObserverModel(options.ekf, m11, m33, positions, options.drag, options.coriolis)
-        return cls(options, m11, m33, positions, observer, positions.tolist())
+        m22 = scale * (options.m22 or options.m11)
+        vessel = VesselModel(
+            m11,
+            m22,
+            m33,
+            (options.d11, options.d22, options.d33),
+            options.drag,
+            positions.tolist(),
+            options.coriolis,
+        )
+        return cls(options, m11, m22, m33, positions, vessel, ObserverModel(options.ekf, vessel))
+
+    @property
+    def mass(self) -> NDArray[np.float64]:
+        """The diagonal of M̂ (3,) [kg, kg, kg·m²]."""
+        return self.vessel.mass
 
     def hydro(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
-        """h(ν) = q̂(ν) (+ ĉ(ν)): the modelled load, zero current [N, N, N·m]."""
-        o = self.options
-        return calm_water_load(o.drag, self.positions, self.m11, nu, o.coriolis)
+        """h(ν) = q̂(ν) − D ν (+ ĉ(ν)): the modelled load, zero current [N, N, N·m]."""
+        return self.vessel.load(nu)
 
     def hydro_jacobian(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
         """∂h/∂ν, analytic."""
-        o = self.options
-        return calm_water_jacobian(o.drag, self.positions, self.m11, nu, o.coriolis)
+        return self.vessel.jacobian(nu)
 
 
 @dataclass(frozen=True)

@@ -7,14 +7,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-_ZERO2 = np.zeros(2)
-
 __all__ = [
-    "calm_water_jacobian",
-    "calm_water_load",
     "coriolis",
-    "coriolis_jacobian",
-    "coriolis_jacobian_rows",
     "coriolis_load",
     "drag_jacobian_rows",
     "drag_load",
@@ -47,31 +41,6 @@ def coriolis(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:
     """c(ν) = [m11·v·r, −m11·u·r, 0], the rigid-body plus added-mass Coriolis load [N, N, N·m]."""
     u, v, r = nu
     return np.array([*coriolis_load(m11, u, v, r), 0.0])
-
-
-def calm_water_load(
-    k_d: float,
-    positions: NDArray[np.float64],
-    m11: float,
-    nu: NDArray[np.float64],
-    with_coriolis: bool,
-) -> NDArray[np.float64]:
-    """q(ν, 0) (+ c(ν)): the load of the water at rest on a platform moving at ν [N, N, N·m]
-    (the controllers' and the observer's model: they never see the current)."""
-    h = morison_drag(k_d, positions, nu, _ZERO2)
-    return h + coriolis(m11, nu) if with_coriolis else h
-
-
-def calm_water_jacobian(
-    k_d: float,
-    positions: NDArray[np.float64],
-    m11: float,
-    nu: NDArray[np.float64],
-    with_coriolis: bool,
-) -> NDArray[np.float64]:
-    """∂/∂ν of :func:`calm_water_load`, shape (3, 3), analytic."""
-    jac = morison_drag_jacobian(k_d, positions, nu, _ZERO2)
-    return jac + coriolis_jacobian(m11, nu) if with_coriolis else jac
 
 
 def morison_drag(
@@ -150,16 +119,3 @@ def drag_jacobian_rows(
         j10, j11, j12 = j10 + b, j11 + c, j12 + b2
         j20, j21, j22 = j20 + a2, j21 + b2, j22 + (-yi * a2 + xi * b2)
     return [[j00, j01, j02], [j10, j11, j12], [j20, j21, j22]]
-
-
-def coriolis_jacobian_rows(
-    m11: float, u: float, v: float, r: float
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """The first two rows of ∂c/∂ν (the third is 0), on Python floats."""
-    return (0.0, m11 * r, m11 * v), (-m11 * r, 0.0, -m11 * u)
-
-
-def coriolis_jacobian(m11: float, nu: NDArray[np.float64]) -> NDArray[np.float64]:
-    """∂c/∂ν of :func:`coriolis`, shape (3, 3)."""
-    u, v, r = nu
-    return np.array([*coriolis_jacobian_rows(m11, u, v, r), (0.0, 0.0, 0.0)])

@@ -12,8 +12,9 @@ EstimatedModel`: the same model options, mass error and observer as the other co
    J = [[0, −1], [1, 0]], b̂ the observer's bias with its feed-forward on. Then, on the model,
    the inertial acceleration of G is exactly a: d/dt(R(ψ)ν) = R(ψ)(ν̇ + r·J·ν). The transport
    term r·J·ν is what turns a body acceleration into an inertial one; with the Coriolis load
-   modelled (``coriolis`` on) it cancels ĉ exactly (ĉ = −M̂·r·J·ν for m̂11 = m̂22), so then
-   h = q̂(ν) + R(ψ)ᵀb̂. The spec's τ = M̂·a_B − q̂ − ĉ with a_B = R(ψ₀)ᵀa leaves that term out,
+   modelled (``coriolis`` on) it cancels ĉ exactly for m̂11 = m̂22 (then ĉ = −M̂·r·J·ν), so
+   h = q̂(ν) − Dν + R(ψ)ᵀb̂; with m̂22 ≠ m̂11 the difference (the Munk moment among it) stays
+   in h. The spec's τ = M̂·a_B − q̂ − ĉ with a_B = R(ψ₀)ᵀa leaves that term out,
    an error of r·|ν| (≈ 0.01 m/s² at 1 m/s and 0.6°/s, an eighth of what the jets give): this
    module keeps it.
 2. **Linear MPC** (:mod:`.mpc`) on the double integrator with the jets' lag per axis, state
@@ -119,9 +120,7 @@ class MpcModel(EstimatedModel):
         """Apply the mass error and build the QP (raises SolverUnavailableError without osqp)."""
         estimated = EstimatedModel.from_options(params.model)
         o = params.model
-        solver = MpcSolver.build(
-            params.mpc, estimated.m11, estimated.m33, control_matrix(o.d_AG, o.d_DG, o.d_DC)
-        )
+        solver = MpcSolver.build(params.mpc, estimated.mass, control_matrix(o.d_AG, o.d_DG, o.d_DC))
         return cls(**estimated.__dict__, params=params, solver=solver)
 
 
@@ -180,12 +179,12 @@ def mpc_state(
     c_r, s_r = math.cos(reference[2]), math.sin(reference[2])
     h = model.hydro(np.array([u, v, r]))
     h[0] += -model.m11 * r * v  # M̂·r·J·ν: body → inertial acceleration
-    h[1] += model.m11 * r * u
+    h[1] += model.m22 * r * u
     bias = bias_in_body(model.options, est)
     if bias is not None:
         h += np.array(bias)
     # The actual acceleration the measured τ_c gives on the model, in {I}.
-    a_bx, a_by = (tau_c[0] + h[0]) / model.m11, (tau_c[1] + h[1]) / model.m11
+    a_bx, a_by = (tau_c[0] + h[0]) / model.m11, (tau_c[1] + h[1]) / model.m22
     state = np.array(
         [
             [

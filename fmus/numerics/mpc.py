@@ -498,15 +498,14 @@ class MpcSolver:
     def __init__(
         self,
         params: MpcParams,
-        m11: float,
-        m33: float,
+        mass: NDArray[np.float64],
         B: NDArray[np.float64],
         osqp: ModuleType,
         sparse: ModuleType,
     ) -> None:
         """Use :meth:`build` (which imports ``osqp`` and ``scipy.sparse`` first)."""
         self.params = params
-        self.m11, self.m33 = m11, m33
+        self.mass = np.array(mass, dtype=float)
         self.B = np.array(B, dtype=float)
         condensed = _Condensed.of(params)
         self.K, self.P_terminal = condensed.K, condensed.P
@@ -548,13 +547,15 @@ class MpcSolver:
         self._duals = np.zeros(m)
 
     @classmethod
-    def build(cls, params: MpcParams, m11: float, m33: float, B: NDArray[np.float64]) -> MpcSolver:
+    def build(
+        cls, params: MpcParams, mass: NDArray[np.float64], B: NDArray[np.float64]
+    ) -> MpcSolver:
         """Set the QP up once: Hessian, constraint pattern, OSQP settings.
 
         Parameters
         ----------
         params : validated (by the caller's root set)
-        m11, m33 : the controller's masses m̂11 [kg], m̂33 [kg·m²], > 0
+        mass : the diagonal of the controller's M̂ (m̂11, m̂22 [kg], m̂33 [kg·m²]), > 0
         B : the control matrix (3, 6) of eq. (2b), :func:`~.geometry.control_matrix`
 
         Raises
@@ -563,15 +564,15 @@ class MpcSolver:
             If ``osqp`` or ``scipy`` cannot be imported.
         """
         osqp, sparse = _solver_modules()
-        return cls(params, m11, m33, B, osqp, sparse)
+        return cls(params, mass, B, osqp, sparse)
 
     # ------------------------------------------------------------ helpers of the caller
 
     def input_matrix(self, psi0: float) -> NDArray[np.float64]:
-        """T(ψ0) (3, 3) of τ = T·a − h0: blkdiag(m̂11·R(ψ0)ᵀ, m̂33)."""
+        """T(ψ0) (3, 3) of τ = T·a − h0: blkdiag(diag(m̂11, m̂22)·R(ψ0)ᵀ, m̂33)."""
         T = np.zeros((3, 3))
-        T[:2, :2] = self.m11 * rotation(psi0).T
-        T[2, 2] = self.m33
+        T[:2, :2] = self.mass[:2, None] * rotation(psi0).T
+        T[2, 2] = self.mass[2]
         return T
 
     def inverse(self, available: NDArray[np.bool_]) -> NDArray[np.float64]:

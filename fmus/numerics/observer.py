@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .hydrodynamics import calm_water_jacobian, calm_water_load
 from .kinematics import wrap_angle
 from .parameters import ParamSet, param
+from .vessel_model import VesselModel
 
 __all__ = ["ObserverModel", "ObserverParams", "ObserverState", "observer_init", "observer_step"]
 
@@ -64,20 +64,16 @@ class ObserverParams(ParamSet):
 
 @dataclass(frozen=True)
 class ObserverModel:
-    """The EKF's model: the controller's estimated masses and drag."""
+    """The EKF's model: the controller's model of the vessel."""
 
     params: ObserverParams
-    m11: float
-    m33: float
-    positions: NDArray[np.float64]
-    drag: float
-    coriolis: bool
+    vessel: VesselModel
 
     def derivative(self, x: NDArray[np.float64], tau_c: NDArray[np.float64]) -> NDArray[np.float64]:
         """Ẋ of the model, without noise."""
         psi, nu, b = x[2], x[3:6], x[6:9]
         c, s = math.cos(psi), math.sin(psi)
-        load = calm_water_load(self.drag, self.positions, self.m11, nu, self.coriolis) + tau_c
+        load = self.vessel.load(nu) + tau_c
         load[0] += c * b[0] + s * b[1]
         load[1] += -s * b[0] + c * b[1]
         load[2] += b[2]
@@ -85,7 +81,7 @@ class ObserverModel:
         dx[0] = c * nu[0] - s * nu[1]
         dx[1] = s * nu[0] + c * nu[1]
         dx[2] = nu[2]
-        dx[3:6] = load / np.array([self.m11, self.m11, self.m33])
+        dx[3:6] = load / self.vessel.mass
         dx[6:9] = -b / self.params.bias_time_constant
         return dx
 
@@ -93,17 +89,17 @@ class ObserverModel:
         """A = ∂Ẋ/∂X, analytic, shape (9, 9)."""
         psi, nu, b = x[2], x[3:6], x[6:9]
         c, s = math.cos(psi), math.sin(psi)
-        inv_m = np.array([1.0 / self.m11, 1.0 / self.m11, 1.0 / self.m33])
+        inv_m = 1.0 / self.vessel.mass
         a = np.zeros((9, 9))
         a[0, 2] = -s * nu[0] - c * nu[1]
         a[1, 2] = c * nu[0] - s * nu[1]
         a[0:2, 3:5] = [[c, -s], [s, c]]
         a[2, 5] = 1.0
-        h_jac = calm_water_jacobian(self.drag, self.positions, self.m11, nu, self.coriolis)
+        h_jac = self.vessel.jacobian(nu)
         a[3:6, 3:6] = inv_m[:, None] * h_jac
         a[3, 2] = inv_m[0] * (-s * b[0] + c * b[1])
         a[4, 2] = inv_m[1] * (-c * b[0] - s * b[1])
-        a[3:5, 6:8] = inv_m[0] * np.array([[c, s], [-s, c]])
+        a[3:5, 6:8] = inv_m[:2, None] * np.array([[c, s], [-s, c]])
         a[5, 8] = inv_m[2]
         a[6:9, 6:9] = -np.eye(3) / self.params.bias_time_constant
         return a

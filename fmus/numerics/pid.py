@@ -6,7 +6,7 @@
 same mass error, same observer), so a Table II sweep of ``mass_error`` treats both alike. In the
 paper's notation, η = (x, y, ψ), ν = (u, v, r), τ = (F_x, F_y, N_z) in {B}:
 
-    τ_cmd = sat(−ĥ(ν) − b̂_B + M̂·a_des),   ĥ = q̂(ν) (+ ĉ(ν)),   M̂ = (1 + e_m)·diag(m11, m11, m33)
+    τ_cmd = sat(−ĥ(ν) − b̂_B + M̂·a_des),   ĥ = q̂(ν) (+ ĉ(ν)),   M̂ = (1 + e_m)·diag(m11, m22, m33)
 
 with b̂_B the observer's bias in {B} (only with ``observer`` and ``bias_feedforward`` on) and
 a_des a PID on the pose error rotated into {B}, per axis i ∈ {surge, sway, yaw}:
@@ -172,7 +172,7 @@ INITIAL_DEPENDENCIES = {
         *MEASUREMENTS, *_STIFFNESS, "surge.zeta", "sway.zeta", "yaw.zeta", "force_max",
         "torque_max", *MODEL_KNOWNS,
     ),
-    "lyapunov": (*MEASUREMENTS, *_STIFFNESS, "mass_error", "m11", "m33", "velocity_frame"),
+    "lyapunov": (*MEASUREMENTS, *_STIFFNESS, "mass_error", "m11", "m22", "m33", "velocity_frame"),
     **INITIAL_ESTIMATE,
 }  # fmt: skip
 """What the first sample computes each output from: the PD part and its saturation (the
@@ -201,7 +201,7 @@ class PidModel:
         estimated = EstimatedModel.from_options(params.model)
         gains = np.array([params.surge.k(), params.sway.k(), params.yaw.k()])  # axis × (p, d, i)
         k_p, k_d, k_i = (gains[:, j].copy() for j in range(3))
-        mass = np.array([estimated.m11, estimated.m11, estimated.m33])
+        mass = estimated.mass
         return cls(params, estimated, k_p, k_d, k_i, mass)
 
 

@@ -127,3 +127,8 @@ def settling_time(
     if outside.size == 0:
         return float(times[0])
     return float(times[outside[-1] + 1])
+
+
+# A ship-like vessel model for the controllers (OSP dp-ship's scale; docs/controllers.md): a
+# larger sway than surge mass (with it ĉ's Munk moment), linear damping, no Morison term.
+SHIP = {"m11": 2.6e6, "m22": 4.2e6, "m33": 2.0e9, "d11": 5e4, "d22": 2e5, "d33": 1e8, "drag": 0.0}

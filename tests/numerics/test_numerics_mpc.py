@@ -53,13 +53,14 @@ B_LOST = np.array([True, False, True])
 _PLANT = PlantParams()
 _MODEL = PlantModel.from_params(_PLANT)
 M11, M33 = _MODEL.m11, _MODEL.m33  # 765 t, 3.48e8 kg·m²
+MASS = np.array([M11, M11, M33])
 B = control_matrix(_PLANT.d_AG, _PLANT.d_DG, _PLANT.d_DC)
 J_MAX = _PLANT.thrust_max
 LIMIT = J_MAX * math.cos(math.pi / 16)  # the 16-gon's edges: 19 616 N
 
 
 def _solver(**params: Any) -> MpcSolver:
-    return MpcSolver.build(MpcParams(**params), M11, M33, B)
+    return MpcSolver.build(MpcParams(**params), MASS, B)
 
 
 def _state(x: float, y: float, psi: float) -> np.ndarray:
@@ -176,7 +177,7 @@ def test_a_short_horizon_with_step_weights_minimises_the_literal_cost() -> None:
     the spec's cost written out term by term (a quadratic: its gradient and Hessian read off
     exactly from its values at ±h and pairs of unit plans)."""
     p = MpcParams(horizon=3, r_delta=3e5, r_yaw_delta=2e5)
-    solver = MpcSolver.build(p, M11, M33, B)
+    solver = MpcSolver.build(p, MASS, B)
     state = np.array([[1.0, -0.02, 0.001], [-0.5, 0.01, 0.0], [0.01, 0.0, -1e-5]])
     a_prev = np.array([0.004, -0.003, 5e-5])
     sol = solver.solve(state, a_prev, 0.2, np.zeros(3), ALL)
@@ -520,7 +521,7 @@ def test_a_missing_solver_is_one_clear_error(
     assert "pip install osqp" in str(err.value)
     assert err.value.name == package
     with pytest.raises(SolverUnavailableError):
-        MpcSolver.build(MpcParams(), M11, M33, B)
+        MpcSolver.build(MpcParams(), MASS, B)
 
 
 def test_the_module_imports_without_the_solver() -> None:
