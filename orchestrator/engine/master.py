@@ -1,4 +1,4 @@
-"""A generic fixed-step co-simulation master on fmpy's low-level FMI 2.0 API.
+"""A generic fixed-step co-simulation master on fmpy's low-level FMI 2.0 and FMI 1.0 APIs.
 
 In libcosim's vocabulary: a *slave* is one FMU instance (:class:`Slave`), the *algorithm* orders
 steps and transfers (Gauss–Seidel in loop order, or Jacobi like libcosim's fixed-step
@@ -8,6 +8,12 @@ algorithm), the *execution* is the run (:class:`Execution`), *observers* see eve
 Time is t0 + k·h for the integer macro-step counter k, never accumulated. A slave whose step is
 n·h (n an integer) steps every n-th macro step. Value references are resolved once; every
 transfer is one grouped get/set call per FMU and type.
+
+FMI 1.0 co-simulation FMUs run beside FMI 2.0 ones: FMI 1.0 has no initialization mode, so a
+slave is instantiated, given its start values and the initial exchange, then
+``fmiInitializeSlave``d, where an FMI 2.0 slave leaves initialization mode (the order libcosim
+uses, measured with a tracing FMU). What differs per version is in :class:`_Fmi2` and
+:class:`_Fmi1`.
 """
 
 from __future__ import annotations
@@ -23,20 +29,28 @@ import tempfile
 import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from ctypes import c_double, c_int, c_uint
+from ctypes import c_char, c_double, c_int, c_uint
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-from fmpy import extract
-from fmpy.fmi1 import FMICallException
+from fmpy import calloc, extract, free
+from fmpy.fmi1 import (
+    FMICallException,
+    FMU1Slave,
+    fmi1CallbackAllocateMemoryTYPE,
+    fmi1CallbackFreeMemoryTYPE,
+    fmi1CallbackFunctions,
+    fmi1CallbackLoggerTYPE,
+)
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .system import System
 
-__all__ = ["ALGORITHMS", "Event", "Execution", "Interrupted", "SimulationError", "Slave"]
+__all__ = ["ALGORITHMS", "CLOCKS", "Event", "Execution", "Interrupted", "SimulationError", "Slave"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+CLOCKS = ("float", "nanoseconds")
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _LEVEL = (
     logging.DEBUG,
@@ -159,8 +173,95 @@ def _unzipped(fmu: Path) -> str:
     return _UNZIPPED[key]
 
 
+class _Fmi2:
+    """FMI 2.0 co-simulation as the master calls it: fmpy's FMU2Slave, C names ``fmi2…``."""
+
+    ctypes: ClassVar[dict[str, Any]] = _CTYPES
+
+    def __init__(self, model: Any, unzip: str, name: str, on_log: Callable[..., None]) -> None:
+        self.fmu = FMU2Slave(
+            guid=model.guid,
+            unzipDirectory=unzip,
+            modelIdentifier=model.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(on_log)
+
+    def label(self, method: str) -> str:
+        """The FMI function behind an fmpy method (``setReal`` → ``fmi2SetReal``)."""
+        return f"fmi2{method[0].upper()}{method[1:]}"
+
+    def c_function(self, function: str) -> tuple[str, Any]:
+        """(its name, the ctypes function fmpy typed at load) of ``GetReal``, ``DoStep``…"""
+        return f"fmi2{function}", getattr(self.fmu.dll, f"fmi2{function}")
+
+    def instantiate(self, slave: Slave) -> None:
+        slave.call("instantiate", 0.0, loggingOn=True, callbacks=self._callbacks)
+
+    def setup(self, slave: Slave, t0: float) -> None:
+        slave.call("setupExperiment", t0, startTime=t0)
+        slave.call("enterInitializationMode", t0)
+
+    def start(self, slave: Slave, t0: float) -> None:
+        slave.call("exitInitializationMode", t0)
+
+
+class _Fmi1:
+    """FMI 1.0 co-simulation: fmpy's FMU1Slave, C names ``<modelIdentifier>_fmi…``, Booleans
+    one byte, and no initialization mode (:meth:`start` is ``fmiInitializeSlave``)."""
+
+    ctypes: ClassVar[dict[str, Any]] = {**_CTYPES, "Boolean": c_char}  # fmiBoolean is a char
+    _NAMES: ClassVar[dict[str, str]] = {
+        "instantiate": "fmiInstantiateSlave",
+        "initialize": "fmiInitializeSlave",
+        "terminate": "fmiTerminateSlave",
+        "freeInstance": "fmiFreeSlaveInstance",
+    }
+
+    def __init__(self, model: Any, unzip: str, name: str, on_log: Callable[..., None]) -> None:
+        self._prefix = f"{model.coSimulation.modelIdentifier}_fmi"
+        self.fmu = FMU1Slave(
+            guid=model.guid,
+            unzipDirectory=unzip,
+            modelIdentifier=model.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = fmi1CallbackFunctions()
+        self._callbacks.logger = fmi1CallbackLoggerTYPE(on_log)
+        self._callbacks.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
+        self._callbacks.stepFinished = None
+
+    def label(self, method: str) -> str:
+        return self._NAMES.get(method, f"fmi{method[0].upper()}{method[1:]}")
+
+    def c_function(self, function: str) -> tuple[str, Any]:
+        """A copy of the ctypes function fmpy loaded, returning the status as an int: fmpy
+        declares ``fmiDoStep`` and ``fmiInitializeSlave`` to return a string (a status above
+        0 would be read as an address)."""
+        typed = getattr(self.fmu.dll, f"{self._prefix}{function}")
+        c_function = self.fmu.dll[f"{self._prefix}{function}"]  # a new object: fmpy's untouched
+        c_function.argtypes, c_function.restype = typed.argtypes, c_int
+        return f"fmi{function}", c_function
+
+    def instantiate(self, slave: Slave) -> None:
+        slave.call("instantiate", 0.0, functions=self._callbacks, loggingOn=True)
+
+    def setup(self, slave: Slave, t0: float) -> None:
+        """Nothing: start values are set right after instantiation."""
+
+    def start(self, slave: Slave, t0: float) -> None:
+        """``fmiInitializeSlave(t0, stopTimeDefined = false)``, as libcosim calls it."""
+        function, initialize = self.c_function("InitializeSlave")
+        slave.check(initialize(self.fmu.component, t0, 0, 0.0), function, t0)
+
+
 class Slave:
-    """One FMU instance: value references by name, typed grouped access, FMU log capture."""
+    """One FMU instance: value references by name, typed grouped access, FMU log capture.
+
+    FMI 2.0 or 1.0 co-simulation, by the model description's ``fmiVersion``.
+    """
 
     def __init__(self, name: str, simulator: Any, unzip_dir: str | None = None) -> None:
         self.name = name
@@ -169,14 +270,9 @@ class Slave:
         self.log_lines: deque[str] = deque(maxlen=200)
         self._logger = logging.getLogger(f"orchestrator.fmu.{name}")
         self._unzip = unzip_dir or _unzipped(Path(simulator.source))
-        self._fmu = FMU2Slave(
-            guid=self.model.guid,
-            unzipDirectory=self._unzip,
-            modelIdentifier=self.model.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        version = _Fmi1 if self.model.fmiVersion == "1.0" else _Fmi2
+        self._api: _Fmi1 | _Fmi2 = version(self.model, self._unzip, name, self._on_log)
+        self._fmu = self._api.fmu
         self.instantiated = False
 
     def _on_log(
@@ -196,13 +292,13 @@ class Slave:
         return out
 
     def call(self, function: str, time: float, *args: Any, **kwargs: Any) -> Any:
-        """Call an FMU2Slave method; an FMI failure becomes a :class:`SimulationError`."""
+        """Call an fmpy FMU method; an FMI failure becomes a :class:`SimulationError`."""
         try:
             return getattr(self._fmu, function)(*args, **kwargs)
         except FMICallException as err:
             status = _STATUS[err.status] if 0 <= err.status < len(_STATUS) else str(err.status)
             raise SimulationError(
-                self.name, time, f"fmi2{function[0].upper()}{function[1:]}", status, self.log_lines
+                self.name, time, self._api.label(function), status, self.log_lines
             ) from None
         except Exception as err:  # fmpy raises a bare Exception for a failed instantiation
             raise SimulationError(
@@ -210,8 +306,16 @@ class Slave:
             ) from None
 
     def instantiate(self) -> None:
-        self.call("instantiate", 0.0, loggingOn=True, callbacks=self._callbacks)
+        self._api.instantiate(self)
         self.instantiated = True
+
+    def setup(self, t0: float) -> None:
+        """Ready for start values and the initial exchange (FMI 2.0: initialization mode)."""
+        self._api.setup(self, t0)
+
+    def start(self, t0: float) -> None:
+        """Leave initialization (FMI 2.0) or initialize (FMI 1.0)."""
+        self._api.start(self, t0)
 
     def set(self, values: dict[str, Any], time: float) -> None:
         """Set variables by name (grouped per type)."""
@@ -230,23 +334,24 @@ class Slave:
     # once and the FMU's C functions called directly (fmpy's per-call wrapper, its argument
     # logging hook and its array allocations skipped); statuses are checked as in call().
 
-    def _c(self, function: str) -> Any:
-        return getattr(self._fmu.dll, function)  # the ctypes function fmpy typed at load
-
-    def _check(self, status: int, function: str, time: float) -> None:
-        if status > 1:  # worse than fmi2Warning, as fmpy
+    def check(self, status: int, function: str, time: float) -> None:
+        """A :class:`SimulationError` for a status worse than Warning (as fmpy)."""
+        if status > 1:
             label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
             raise SimulationError(self.name, time, function, label, self.log_lines)
 
     def getter(self, refs: dict[str, list[int]]) -> Callable[[float], list[Any]]:
         """A prepared :meth:`get` of ``refs`` (valid after :meth:`instantiate`)."""
+        ctypes = self._api.ctypes
         parts = [
-            (f"fmi2Get{t}", self._c(f"fmi2Get{t}"), (c_uint * len(vrs))(*vrs), len(vrs),
-             (_CTYPES[t] * len(vrs))())
+            (*self._api.c_function(f"Get{t}"), (c_uint * len(vrs))(*vrs), len(vrs),
+             (ctypes[t] * len(vrs))())
             for t, vrs in refs.items()
             if vrs
         ]  # fmt: skip
-        component, check = self._fmu.component, self._check
+        component, check = self._fmu.component, self.check
+        if ctypes["Boolean"] is c_char and refs.get("Boolean"):
+            return self._byte_boolean_getter(parts)
 
         def get(time: float) -> list[Any]:
             values: list[Any] = []
@@ -257,11 +362,24 @@ class Slave:
 
         return get
 
+    def _byte_boolean_getter(self, parts: list[Any]) -> Callable[[float], list[Any]]:
+        """:meth:`getter` with FMI 1.0 Booleans (chars) read as 0/1, as FMI 2.0's are."""
+        component, check = self._fmu.component, self.check
+
+        def get(time: float) -> list[Any]:
+            values: list[Any] = []
+            for function, c_function, vr, n, buffer in parts:
+                check(c_function(component, vr, n, buffer), function, time)
+                values += [int(b != 0) for b in buffer.raw] if buffer._type_ is c_char else buffer
+            return values
+
+        return get
+
     def setter(self, fmi_type: str, vrs: list[int]) -> Callable[[float, list[Any]], None]:
         """A prepared ``set<fmi_type>`` of ``vrs`` (valid after :meth:`instantiate`)."""
-        function, c_function = f"fmi2Set{fmi_type}", self._c(f"fmi2Set{fmi_type}")
-        vr, n, kind = (c_uint * len(vrs))(*vrs), len(vrs), _CTYPES[fmi_type] * len(vrs)
-        component, check = self._fmu.component, self._check
+        function, c_function = self._api.c_function(f"Set{fmi_type}")
+        vr, n, kind = (c_uint * len(vrs))(*vrs), len(vrs), self._api.ctypes[fmi_type] * len(vrs)
+        component, check = self._fmu.component, self.check
 
         def set_(time: float, values: list[Any]) -> None:
             check(c_function(component, vr, n, kind(*values)), function, time)
@@ -270,10 +388,11 @@ class Slave:
 
     def stepper(self) -> Callable[[float, float], None]:
         """A prepared ``doStep`` (valid after :meth:`instantiate`)."""
-        c_function, component, check = self._c("fmi2DoStep"), self._fmu.component, self._check
+        function, c_function = self._api.c_function("DoStep")
+        component, check = self._fmu.component, self.check
 
         def step(time: float, size: float) -> None:
-            check(c_function(component, time, size, 1), "fmi2DoStep", time)  # 1: fmi2True
+            check(c_function(component, time, size, 1), function, time)  # 1: newStep = true
 
         return step
 
@@ -301,6 +420,11 @@ class Execution:
     order : instance names, default the system file's order
     start_values : {instance: {variable: value}} set in initialization mode (after the system
         file's initial values)
+    clock : ``"float"`` (t_k = t0 + k·h, a step of n·h) or ``"nanoseconds"``, libcosim's clock:
+        times are whole nanoseconds, t_k = (t0 + k·h) / 1e9 in them, and a step from t_k to
+        t_{k+n} is passed as t_{k+n} − t_k (libcosim's ``to_double_duration``), so that every
+        FMU gets the same doubles from both engines (an FMU that integrates over the step sees
+        the difference in its last bits, which a closed loop then grows)
     """
 
     def __init__(
@@ -311,9 +435,12 @@ class Execution:
         order: Sequence[str] | None = None,
         start_values: dict[str, dict[str, Any]] | None = None,
         steps: dict[str, float] | None = None,
+        clock: str = "float",
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {algorithm!r}")
+        if clock not in CLOCKS:
+            raise ValueError(f"clock must be one of {CLOCKS}, not {clock!r}")
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"step must be a finite number > 0, not {step!r}")
         self.system, self.step, self.algorithm = system, step, algorithm
@@ -334,10 +461,20 @@ class Execution:
         self._index: dict[tuple[str, str], int] = {}  # (slave, variable) → place in values
         self.t0 = system.start_time
         self.k = 0
+        self.clock = clock
+        self._ns = (round(self.t0 * 1e9), round(step * 1e9)) if clock == "nanoseconds" else None
 
     def time(self, k: int) -> float:
-        """t0 + k·h."""
+        """t0 + k·h (with the nanosecond clock, computed in whole nanoseconds)."""
+        if self._ns is not None:
+            return (self._ns[0] + k * self._ns[1]) / 1e9
         return self.t0 + k * self.step
+
+    def step_size(self, k: int, name: str) -> float:
+        """The step ``name`` takes from t_k: n·h, or t_{k+n} − t_k with the nanosecond clock."""
+        if self._ns is not None:
+            return self.time(k + self.ratio[name]) - self.time(k)
+        return self.ratio[name] * self.step
 
     def add_observer(self, observer: Callable[[Execution, int, float], None]) -> None:
         """``observer(execution, k, t)`` is called after initialization and every macro step.
@@ -456,8 +593,7 @@ class Execution:
         for sim in self.system.simulators:
             slave = self.slaves[sim.name]
             slave.instantiate()
-            slave.call("setupExperiment", t0, startTime=t0)
-            slave.call("enterInitializationMode", t0)
+            slave.setup(t0)
             slave.set({**sim.initial_values, **self.start_values.get(sim.name, {})}, t0)
         self._getters = {n: self.slaves[n].getter(refs) for n, refs in self._out_refs.items()}
         self._setters: dict[str, list[list[Any]]] = {  # [set, sources, values last set]
@@ -469,7 +605,7 @@ class Execution:
         self._steppers = {n: slave.stepper() for n, slave in self.slaves.items()}
         self._exchange_initial_values()
         for name in self.order:
-            self.slaves[name].call("exitInitializationMode", t0)
+            self.slaves[name].start(t0)
         for name in self.order:
             self._outputs(name)
         for name in self.order:
@@ -527,18 +663,19 @@ class Execution:
     def step_once(self) -> None:
         """One macro step from t_k to t_{k+1}."""
         self._apply_events()
-        k, h = self.k, self.step
+        k = self.k
+        t, size = self.time(k), self.step_size
         due = [n for n in self.order if k % self.ratio[n] == 0]
         if self.algorithm == "gauss-seidel":
             for name in due:
                 self._feed(name)
-                self._steppers[name](self.time(k), self.ratio[name] * h)
+                self._steppers[name](t, size(k, name))
                 self._outputs(name)
         else:
             for name in due:
                 self._feed(name)
             for name in due:
-                self._steppers[name](self.time(k), self.ratio[name] * h)
+                self._steppers[name](t, size(k, name))
             for name in due:
                 self._outputs(name)
         self.k += 1

@@ -11,24 +11,27 @@ does; the direction of every connection comes from the variables' causalities in
 from __future__ import annotations
 
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from fmpy import read_model_description
-from fmpy.model_description import ModelDescription
+from fmpy.model_description import ModelDescription, ValidationError
 from lxml import etree
 
 __all__ = [
     "OSP_NS",
     "Connection",
     "GroupMember",
+    "ModelDescriptionWarning",
     "Simulator",
     "System",
     "SystemError",
     "check_group_pair",
     "group_members",
+    "read_model",
     "read_osp_system",
     "read_ssp",
     "read_system",
@@ -92,6 +95,26 @@ class System:
     def connected_inputs(self) -> set[tuple[str, str]]:
         """Every (instance, variable) that a connection drives."""
         return {c.target for c in self.connections}
+
+
+class ModelDescriptionWarning(UserWarning):
+    """An FMU's model description that fmpy's validation refuses, read without it."""
+
+
+def read_model(fmu: Path) -> ModelDescription:
+    """The FMU's model description, validated by fmpy; one that fails validation (OSP's
+    DPController.fmu repeats variable names) is read without it, with a
+    :class:`ModelDescriptionWarning` naming the FMU and what the validation said."""
+    try:
+        return read_model_description(str(fmu))
+    except ValidationError as err:
+        warnings.warn(
+            f"{fmu.name}: fmpy's validation of its modelDescription.xml failed "
+            f"({'; '.join(err.problems)}): read without validation",
+            ModelDescriptionWarning,
+            stacklevel=2,
+        )
+        return read_model_description(str(fmu), validate=False)
 
 
 def _find_fmu(source: str, base: Path, fmu_dirs: tuple[Path, ...]) -> Path | None:
@@ -218,7 +241,7 @@ def read_osp_system(path: Path | str, fmu_dirs: tuple[Path, ...] = ()) -> System
                 name,
                 fmu,
                 float(step) if step else None,
-                read_model_description(str(fmu)),
+                read_model(fmu),
                 _initial_values(element, name, problems),
             )
         )
@@ -372,7 +395,7 @@ def read_ssp(path: Path | str, unpack_dir: Path | None = None) -> System:
             values[par.get("name")] = _typed(typed)
         hint = comp.find("ssd:Annotations/*/osp:StepSizeHint", q)
         step = float(hint.get("value")) if hint is not None else None
-        simulators.append(Simulator(name, fmu, step, read_model_description(str(fmu)), values))
+        simulators.append(Simulator(name, fmu, step, read_model(fmu), values))
     known = {s.name: {v.name for v in s.model.modelVariables} for s in simulators}
     pairs = []
     for conn in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", q):
