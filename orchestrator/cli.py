@@ -480,14 +480,11 @@ def _pair(values: list[str] | None, option: str) -> tuple[str, str] | None:
 
 
 def _cmd_osp(args: argparse.Namespace) -> int:
-    from .engine.libcosim import LibcosimError, run_libcosim  # noqa: PLC0415 - libcosim only here
+    from .engine.libcosim import run_libcosim  # noqa: PLC0415 - libcosim only here
+    from .engine.osp_case import OspCaseError  # noqa: PLC0415
+    from .engine.osp_master import run_master  # noqa: PLC0415
     from .study.osp_plots import plot_osp_track  # noqa: PLC0415 - matplotlib only when drawing
 
-    if args.engine != "libcosim":
-        raise UsageError(
-            "--engine",
-            [("", f"{args.engine}: not yet (FMI 1.0 in the suite's master); use libcosim")],
-        )
     track, reference = _pair(args.track, "--track"), _pair(args.reference, "--reference")
     record = list(args.record or [])
     for pair in (track, reference):  # what is plotted is recorded
@@ -495,8 +492,9 @@ def _cmd_osp(args: argparse.Namespace) -> int:
     if track is None and reference is None:  # plotted if the case has them (every output
         track, reference = OSP_DP_SHIP_TRACK  # is recorded when nothing is named)
     try:
-        run = run_libcosim(args.system, args.duration, args.scenario, record or None)
-    except LibcosimError as err:
+        engine = run_master if args.engine == "master" else run_libcosim
+        run = engine(args.system, args.duration, args.scenario, record or None)
+    except OspCaseError as err:
         print(f"osp: {err}", file=sys.stderr)
         return 1
     out = args.out or Path("runs") / f"osp-{Path(args.system).parent.name or 'case'}"
@@ -514,7 +512,7 @@ def _cmd_osp(args: argparse.Namespace) -> int:
         for note in run.notes:
             print(f"note: {note}")
         print(
-            f"ran {run.duration:g} s at {run.step:g} s in libcosim in {run.wall_time:.1f} s "
+            f"ran {run.duration:g} s at {run.step:g} s in {run.engine} in {run.wall_time:.1f} s "
             f"(real-time factor {run.duration / max(run.wall_time, 1e-9):.1f}); files written:"
         )
         for path in written:
@@ -690,8 +688,8 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "osp",
         parents=[common],
-        help="run an OSP case (OspSystemStructure.xml, OSP scenario JSON) in libcosim: record, "
-        "plot the track",
+        help="run an OSP case (OspSystemStructure.xml, OSP scenario JSON) in libcosim or the "
+        "suite's master: record, plot the track",
     )
     p.add_argument("system", type=Path, help="the case's OspSystemStructure.xml")
     p.add_argument("--scenario", type=Path, help="an OSP scenario JSON (libcosim's format)")
@@ -706,7 +704,10 @@ def _parser() -> argparse.ArgumentParser:
         "--reference", nargs=2, metavar=("NORTH", "EAST"), help="reference position variables"
     )
     p.add_argument(
-        "--engine", choices=("libcosim", "master"), default="libcosim", help="default libcosim"
+        "--engine",
+        choices=("libcosim", "master"),
+        default="libcosim",
+        help="libcosim (default), or the suite's master (Jacobi on libcosim's clock)",
     )
     p.set_defaults(func=_cmd_osp)
     sub.add_parser(

@@ -73,7 +73,7 @@ def test_a_case_runs_in_libcosim_with_its_scenario(tmp_path: Path) -> None:
         (["--duration", "1", "--record", "Hull.x"], 1, "cannot record Hull.x: no simulator "
          "(simulators: "),
         ([], 1, 'give a duration > 0 (--duration), or a scenario with an "end"'),
-        (["--duration", "1", "--engine", "master"], 2, "--engine"),
+        (["--duration", "1", "--engine", "ecos"], 2, "--engine"),
         (["--duration", "1", "--track", "Ship.q[1]"], 2, "--track"),
     ],
 )  # fmt: skip

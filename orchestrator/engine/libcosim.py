@@ -12,18 +12,18 @@ the system file and the FMUs' model descriptions (FMI 1.0 or 2.0: libcosim reads
 
 from __future__ import annotations
 
-import json
 import os
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 from lxml import etree
 
+from .osp_case import OspCaseError, OspRun, read_case, resolve_records
+from .osp_scenario import read_scenario, run_duration, scenario_problems
 from .system import OSP_NS
 
 __all__ = ["NS_PER_S", "LibcosimError", "LibcosimRun", "run_libcosim"]
@@ -32,45 +32,12 @@ NS_PER_S = 1_000_000_000
 _Q = f"{{{OSP_NS}}}"
 
 
-class LibcosimError(RuntimeError):
-    """The case cannot be run as asked: a missing engine, file, simulator or variable."""
+class LibcosimError(OspCaseError):
+    """The case cannot be run in libcosim as asked (libcosim missing, or refusing the case)."""
 
 
-@dataclass
-class LibcosimRun:
-    """A finished run: the recorded signals (``time`` [s] and one column per variable)."""
-
-    signals: pd.DataFrame
-    system: Path
-    scenario: Path | None
-    duration: float
-    step: float
-    wall_time: float
-    notes: list[str] = field(default_factory=list)
-
-
-def _read_case(system: Path) -> tuple[Any, float]:
-    """The parsed system file and its base step [s]."""
-    if not system.is_file():
-        raise LibcosimError(f"{system}: no such system file")
-    try:
-        root = etree.parse(str(system)).getroot()
-    except etree.XMLSyntaxError as err:
-        raise LibcosimError(f"{system}: not valid XML: {err}") from None
-    if root.tag != f"{_Q}OspSystemStructure":
-        raise LibcosimError(f"{system}: not an OspSystemStructure.xml (root <{root.tag}>)")
-    base = root.findtext(f"{_Q}BaseStepSize")
-    if base is None:
-        raise LibcosimError(f"{system}: no <BaseStepSize>")
-    missing = [
-        f"simulator {sim.get('name')}: {sim.get('source')} not found beside {system.name}"
-        for sim in root.iter(f"{_Q}Simulator")
-        if "://" not in (sim.get("source") or "")
-        and not (system.parent / (sim.get("source") or "")).is_file()
-    ]
-    if missing:
-        raise LibcosimError(f"{system}: " + "; ".join(missing))
-    return root, float(base)
+LibcosimRun = OspRun
+"""A finished libcosim run (the :class:`~orchestrator.engine.osp_case.OspRun` of both engines)."""
 
 
 def _with_fixed_step(system: Path, root: Any, work: Path) -> Path:
@@ -87,44 +54,6 @@ def _with_fixed_step(system: Path, root: Any, work: Path) -> Path:
     copy = work / system.name
     etree.ElementTree(root).write(str(copy), xml_declaration=True, encoding="UTF-8")
     return copy
-
-
-def _read_scenario(scenario: Path) -> dict[str, Any]:
-    if not scenario.is_file():
-        raise LibcosimError(f"{scenario}: no such scenario file")
-    try:
-        data = json.loads(scenario.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise LibcosimError(f"{scenario}: not a readable scenario JSON: {err}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("events", []), list):
-        raise LibcosimError(f'{scenario}: a scenario is an object with a list of "events"')
-    return data
-
-
-def _scenario_end(data: dict[str, Any]) -> float | None:
-    end = data.get("end")
-    return float(end) if isinstance(end, int | float) else None
-
-
-def _scenario_problems(data: dict[str, Any], variables: dict[str, dict[str, Any]]) -> list[str]:
-    """Each event of an OSP scenario whose model or variable the system lacks, named (libcosim
-    only says it refused the file)."""
-    defaults = data.get("defaults", {}) if isinstance(data.get("defaults"), dict) else {}
-    problems = []
-    for k, event in enumerate(data.get("events", []), 1):
-        if not isinstance(event, dict):
-            problems.append(f"event {k}: not an object")
-            continue
-        model = event.get("model", defaults.get("model"))
-        name, at = event.get("variable"), event.get("time")
-        where = f"event {k} (t = {at} s)"
-        if model not in variables:
-            problems.append(f"{where}: no simulator {model!r} (simulators: {', '.join(variables)})")
-        elif name not in variables[model]:
-            problems.append(f"{where}: {model} has no variable {name!r}")
-        if not isinstance(at, int | float):
-            problems.append(f"{where}: no time")
-    return problems
 
 
 def run_libcosim(
@@ -157,12 +86,9 @@ def run_libcosim(
 
     system = Path(system).resolve()
     scenario_path = Path(scenario).resolve() if scenario is not None else None
-    root, step = _read_case(system)
-    events = _read_scenario(scenario_path) if scenario_path is not None else None
-    if events is not None and duration is None:
-        duration = _scenario_end(events)
-    if duration is None or not duration > 0.0:
-        raise LibcosimError('give a duration > 0 (--duration), or a scenario with an "end"')
+    root, step = read_case(system)
+    events = read_scenario(scenario_path) if scenario_path is not None else None
+    duration = run_duration(duration, events)
     notes: list[str] = []
     with tempfile.TemporaryDirectory(prefix="vereniki_osp_") as tmp:
         config = system
@@ -192,13 +118,16 @@ def run_libcosim(
                 if v.causality == CosimVariableCausality.OUTPUT.value and v.type == 0
             ]
         )
-        columns = _resolve(wanted, variables)
+        columns = resolve_records(
+            wanted,
+            {sim: {name: v.type == 0 for name, v in vs.items()} for sim, vs in variables.items()},
+        )
         observer = CosimObserver.create_last_value()
         execution.add_observer(observer)
         if scenario_path is not None and events is not None:
-            problems = _scenario_problems(events, variables)
+            problems = scenario_problems(events, variables)
             if problems:
-                raise LibcosimError(f"{scenario_path.name}: " + "; ".join(problems))
+                raise OspCaseError(f"{scenario_path.name}: " + "; ".join(problems))
             manager = CosimManipulator.create_scenario_manager()
             execution.add_manipulator(manager)
             if not execution.load_scenario(manager, str(scenario_path)):
@@ -217,28 +146,4 @@ def run_libcosim(
         wall = time.perf_counter() - start
     names = ["time", *(f"{sim}.{var}" for sim, var in columns)]
     signals = pd.DataFrame(rows, columns=names)
-    return LibcosimRun(signals, system, scenario_path, steps * step, step, wall, notes)
-
-
-def _resolve(wanted: Sequence[str], variables: dict[str, dict[str, Any]]) -> list[tuple[str, str]]:
-    """(simulator, variable) of each ``<simulator>.<variable>``; every unknown one named."""
-    found: list[tuple[str, str]] = []
-    problems: list[str] = []
-    for item in wanted:
-        sim = next(
-            (s for s in sorted(variables, key=len, reverse=True) if item.startswith(f"{s}.")), None
-        )
-        if sim is None:
-            problems.append(f"{item}: no simulator (simulators: {', '.join(variables)})")
-            continue
-        var = item[len(sim) + 1 :]
-        v = variables[sim].get(var)
-        if v is None:
-            problems.append(f"{item}: {sim} has no variable {var}")
-        elif v.type != 0:
-            problems.append(f"{item}: not a Real variable (only Reals are recorded)")
-        else:
-            found.append((sim, var))
-    if problems:
-        raise LibcosimError("cannot record " + "; ".join(problems))
-    return found
+    return OspRun(signals, system, scenario_path, steps * step, step, wall, notes, "libcosim")
