@@ -47,10 +47,10 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .system import System
 
-__all__ = ["ALGORITHMS", "CLOCKS", "Event", "Execution", "Interrupted", "SimulationError", "Slave"]
+__all__ = ["ALGORITHMS", "TIMINGS", "Event", "Execution", "Interrupted", "SimulationError", "Slave"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-CLOCKS = ("float", "nanoseconds")
+TIMINGS = ("master", "libcosim")
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _LEVEL = (
     logging.DEBUG,
@@ -420,11 +420,16 @@ class Execution:
     order : instance names, default the system file's order
     start_values : {instance: {variable: value}} set in initialization mode (after the system
         file's initial values)
-    clock : ``"float"`` (t_k = t0 + k·h, a step of n·h) or ``"nanoseconds"``, libcosim's clock:
-        times are whole nanoseconds, t_k = (t0 + k·h) / 1e9 in them, and a step from t_k to
-        t_{k+n} is passed as t_{k+n} − t_k (libcosim's ``to_double_duration``), so that every
-        FMU gets the same doubles from both engines (an FMU that integrates over the step sees
-        the difference in its last bits, which a closed loop then grows)
+    timing : ``"master"`` (t_k = t0 + k·h; a slave stepping every n-th macro step takes steps
+        of n·h and passes its outputs on at once) or ``"libcosim"``, the timing of libcosim's
+        fixedStep (Jacobi only), measured to the bit on OSP's dp-ship:
+
+        - times are whole nanoseconds: t_k is computed in them and divided by 1e9, and a step
+          from t_k to t_{k+n} is passed as t_{k+n} − t_k (libcosim's ``to_double_duration``),
+          so every FMU gets the same doubles from both engines (an FMU integrating over the step
+          sees a different step in its last bits, which a closed loop then grows);
+        - a slave stepping every n-th macro step passes its outputs on when its step ends, n
+          macro steps later, not at the next one.
     """
 
     def __init__(
@@ -435,12 +440,14 @@ class Execution:
         order: Sequence[str] | None = None,
         start_values: dict[str, dict[str, Any]] | None = None,
         steps: dict[str, float] | None = None,
-        clock: str = "float",
+        timing: str = "master",
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {algorithm!r}")
-        if clock not in CLOCKS:
-            raise ValueError(f"clock must be one of {CLOCKS}, not {clock!r}")
+        if timing not in TIMINGS:
+            raise ValueError(f"timing must be one of {TIMINGS}, not {timing!r}")
+        if timing == "libcosim" and algorithm != "jacobi":
+            raise ValueError("libcosim's timing is that of its fixedStep algorithm: Jacobi")
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"step must be a finite number > 0, not {step!r}")
         self.system, self.step, self.algorithm = system, step, algorithm
@@ -461,17 +468,17 @@ class Execution:
         self._index: dict[tuple[str, str], int] = {}  # (slave, variable) → place in values
         self.t0 = system.start_time
         self.k = 0
-        self.clock = clock
-        self._ns = (round(self.t0 * 1e9), round(step * 1e9)) if clock == "nanoseconds" else None
+        self.timing = timing
+        self._ns = (round(self.t0 * 1e9), round(step * 1e9)) if timing == "libcosim" else None
 
     def time(self, k: int) -> float:
-        """t0 + k·h (with the nanosecond clock, computed in whole nanoseconds)."""
+        """t0 + k·h (with libcosim's timing, computed in whole nanoseconds)."""
         if self._ns is not None:
             return (self._ns[0] + k * self._ns[1]) / 1e9
         return self.t0 + k * self.step
 
     def step_size(self, k: int, name: str) -> float:
-        """The step ``name`` takes from t_k: n·h, or t_{k+n} − t_k with the nanosecond clock."""
+        """The step ``name`` takes from t_k: n·h, or t_{k+n} − t_k with libcosim's timing."""
         if self._ns is not None:
             return self.time(k + self.ratio[name]) - self.time(k)
         return self.ratio[name] * self.step
@@ -660,6 +667,10 @@ class Execution:
             if event.instance in self._watched:  # a watched input: seen before its next step
                 self._outputs(event.instance)
 
+    def _ending(self, k: int) -> list[str]:
+        """The slaves whose step ends with macro step k (libcosim's timing)."""
+        return [n for n in self.order if (k + 1) % self.ratio[n] == 0]
+
     def step_once(self) -> None:
         """One macro step from t_k to t_{k+1}."""
         self._apply_events()
@@ -676,7 +687,7 @@ class Execution:
                 self._feed(name)
             for name in due:
                 self._steppers[name](t, size(k, name))
-            for name in due:
+            for name in due if self._ns is None else self._ending(k):
                 self._outputs(name)
         self.k += 1
         self._notify()

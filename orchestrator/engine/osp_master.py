@@ -2,8 +2,9 @@
 suite's own master (:class:`~orchestrator.engine.master.Execution`), as
 :func:`~orchestrator.engine.libcosim.run_libcosim` runs it in libcosim.
 
-The master runs libcosim's ``fixedStep`` algorithm as its Jacobi scheme on libcosim's clock
-(whole nanoseconds), FMI 1.0 and 2.0 FMUs alike, and applies the scenario's ``override`` events
+The master runs libcosim's ``fixedStep`` algorithm as its Jacobi scheme with libcosim's timing
+(whole nanoseconds; a slave's outputs passed on when its step ends), FMI 1.0 and 2.0 FMUs
+alike, and applies the scenario's ``override`` events
 (:func:`~orchestrator.engine.osp_scenario.scenario_events`). A system file without
 ``<Algorithm>`` is read as it is: the master needs no copy.
 """
@@ -76,7 +77,7 @@ def run_master(
         wanted,
         {sim: {name: v.type == "Real" for name, v in vs.items()} for sim, vs in models.items()},
     )
-    execution = Execution(case, step, "jacobi", clock="nanoseconds")
+    execution = Execution(case, step, "jacobi", timing="libcosim")
     if data is not None and scenario_path is not None:
         for event in scenario_events(data, case, scenario_path.name):
             execution.add_event(event)
@@ -94,7 +95,9 @@ def run_master(
 
 
 class _Recorder:
-    """An observer keeping ``columns`` as rows (time first): one grouped read per simulator.
+    """An observer keeping ``columns`` as rows (time first): one grouped read per simulator,
+    made as libcosim's observers see it, when the simulator's step ends (a simulator stepping
+    every n-th macro step is read every n-th row, its values held between).
 
     It reads the FMUs itself rather than watching the connected outputs: the master refreshes a
     watched simulator's outputs after a scenario event, which would feed them on in the same
@@ -103,18 +106,25 @@ class _Recorder:
 
     def __init__(self, columns: list[tuple[str, str]], rows: list[list[float]]) -> None:
         self.columns, self.rows = columns, rows
-        self._read: Callable[[], list[Any]] | None = None
+        self._read: Callable[[int], list[Any]] | None = None
 
-    def _prepare(self, execution: Execution) -> Callable[[], list[Any]]:
+    def _prepare(self, execution: Execution) -> Callable[[int], list[Any]]:
         names: dict[str, list[str]] = {}
         for sim, var in self.columns:
             names.setdefault(sim, []).append(var)
-        readers = [execution.reader(sim, vs) for sim, vs in names.items()]
+        groups = [
+            (execution.reader(sim, vs), execution.ratio[sim], [0.0] * len(vs))
+            for sim, vs in names.items()
+        ]
         flat = [(sim, var) for sim, vs in names.items() for var in vs]
         where = [flat.index(c) for c in self.columns]
 
-        def read() -> list[Any]:
-            values = [x for reader in readers for x in reader()]
+        def read(k: int) -> list[Any]:
+            values: list[Any] = []
+            for reader, every, held in groups:
+                if k % every == 0:
+                    held[:] = reader()
+                values += held
             return [values[i] for i in where]
 
         return read
@@ -122,4 +132,4 @@ class _Recorder:
     def __call__(self, execution: Execution, k: int, t: float) -> None:
         if self._read is None:  # the readers are valid once the slaves exist
             self._read = self._prepare(execution)
-        self.rows.append([t, *map(float, self._read())])
+        self.rows.append([t, *map(float, self._read(k))])
