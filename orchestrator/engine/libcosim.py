@@ -74,7 +74,7 @@ def run_libcosim(
         (each named, with what exists), no duration, or a step libcosim refuses.
     """
     try:
-        from libcosimpy.CosimEnums import CosimVariableCausality  # noqa: PLC0415
+        from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType  # noqa: PLC0415
         from libcosimpy.CosimExecution import CosimExecution  # noqa: PLC0415
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: PLC0415
         from libcosimpy.CosimManipulator import CosimManipulator  # noqa: PLC0415
@@ -133,12 +133,21 @@ def run_libcosim(
             if not execution.load_scenario(manager, str(scenario_path)):
                 raise LibcosimError(f"{scenario_path}: libcosim refused the scenario")
         readers = [(slaves[sim], variables[sim][var].reference) for sim, var in columns]
+        # libcosim initializes in its first step: before it, the last values are all 0. The
+        # values after initialization are the first samples of a time series, read after it.
+        initial = CosimObserver.create_time_series()
+        execution.add_observer(initial)
+        pending = set(readers)
+        for index, ref in pending:
+            initial.start_time_series(index, ref, CosimVariableType.REAL)
         steps = round(duration / step)
         rows: list[list[float]] = []
         start = time.perf_counter()
         for k in range(steps + 1):
             if k and not execution.step(1):
                 raise LibcosimError(f"libcosim failed at step {k} (t = {k * step:g} s)")
+            if k and pending:
+                _initial_values(initial, pending, readers, rows[0], k, CosimVariableType.REAL)
             now = execution.status().current_time / NS_PER_S
             rows.append(
                 [now, *(observer.last_real_values(index, [ref])[0] for index, ref in readers)]
@@ -147,3 +156,25 @@ def run_libcosim(
     names = ["time", *(f"{sim}.{var}" for sim, var in columns)]
     signals = pd.DataFrame(rows, columns=names)
     return OspRun(signals, system, scenario_path, steps * step, step, wall, notes, "libcosim")
+
+
+def _initial_values(
+    series: Any,
+    pending: set[tuple[int, int]],
+    readers: list[tuple[int, int]],
+    row: list[float],
+    k: int,
+    real: Any,
+) -> None:
+    """Put in ``row`` the value after initialization (the sample of step 0) of each pending
+    (slave, reference) the time series now shows, after macro step ``k``, and stop observing
+    it. libcosimpy shows a slave's first sample only once the slave has stepped (one stepping
+    every n-th macro step: after n), and never for a request of one sample."""
+    for key in list(pending):
+        _, steps, values = series.time_series_real_samples(*key, 0, k + 1)
+        if steps and steps[0] == 0:
+            for column, reader in enumerate(readers, 1):
+                if reader == key:
+                    row[column] = values[0]
+            series.stop_time_series(*key, real)
+            pending.discard(key)
