@@ -29,12 +29,12 @@ import pandas as pd
 import pytest
 
 from .conftest import ROOT, run_cli
+from .test_osp_swap import _folder
 
 CASE = Path(os.environ.get("OSP_DP_SHIP", ROOT.parent / "shared" / "thirdparty" / "osp-dp-ship"))
 """OSP's dp-ship demo (its FMUs and files): ``$OSP_DP_SHIP``, or beside the repository."""
 SYSTEM = CASE / "OspSystemStructure.xml"
 TRACER = Path(__file__).resolve().parent / "fmi1_tracer"
-EXAMPLE = ROOT / "examples" / "osp-dp-ship"
 need_osp = pytest.mark.skipif(
     not (CASE / "OSOM.fmu").is_file(),
     reason=f"OSP's dp-ship demo is not at {CASE} (get OSP's demo-cases)",
@@ -102,18 +102,10 @@ def test_the_master_equals_libcosim_on_osp_dp_ship(tmp_path: Path) -> None:
 def test_the_master_equals_libcosim_with_our_fmi2_controller(fmu_dir: Path, tmp_path: Path) -> None:
     """examples/osp-dp-ship: our FMI 2.0 BacksteppingController (stepping every 0.2 s) among
     OSP's FMI 1.0 FMUs: measured bit-identical."""
-    work = tmp_path / "case"
-    work.mkdir()
-    for item in CASE.iterdir():
-        if item.suffix == ".fmu" or item.name.endswith("_OspModelDescription.xml"):
-            os.symlink(item, work / item.name)
-    for name in ("BacksteppingController.fmu", "BacksteppingController_OspModelDescription.xml"):
-        shutil.copy2(fmu_dir / name, work / name)
-    shutil.copy2(EXAMPLE / "OspSystemStructure.xml", work / "OspSystemStructure.xml")
+    system = _folder(tmp_path, fmu_dir, "OspSystemStructure.xml")
     scenario = tmp_path / "steps.json"
     scenario.write_text(json.dumps(STEPS))
-    libcosim, master, _ = _both(tmp_path, work / "OspSystemStructure.xml", "--scenario",
-                                str(scenario))  # fmt: skip
+    libcosim, master, _ = _both(tmp_path, system, "--scenario", str(scenario))
     _assert_same(libcosim, master)
     assert master["DP Controller.tau_cmd.Fx"].abs().max() > 0.0
 

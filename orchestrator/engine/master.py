@@ -173,27 +173,65 @@ def _unzipped(fmu: Path) -> str:
     return _UNZIPPED[key]
 
 
-class _Fmi2:
-    """FMI 2.0 co-simulation as the master calls it: fmpy's FMU2Slave, C names ``fmi2…``."""
+class _Version:
+    """One FMI version's co-simulation API as the master calls it: the fmpy class, the callback
+    struct, the C functions and their names, and how a slave enters and leaves initialization.
+    """
 
-    ctypes: ClassVar[dict[str, Any]] = _CTYPES
+    ctypes: ClassVar[dict[str, Any]]
+    fmpy_class: ClassVar[Any]
 
     def __init__(self, model: Any, unzip: str, name: str, on_log: Callable[..., None]) -> None:
-        self.fmu = FMU2Slave(
+        self.fmu = self.fmpy_class(
             guid=model.guid,
             unzipDirectory=unzip,
             modelIdentifier=model.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(on_log)
+        self._callbacks = self.callbacks(on_log)
+
+    @staticmethod
+    def callbacks(on_log: Callable[..., None]) -> Any:
+        raise NotImplementedError
 
     def label(self, method: str) -> str:
         """The FMI function behind an fmpy method (``setReal`` → ``fmi2SetReal``)."""
+        raise NotImplementedError
+
+    def c_function(self, function: str) -> tuple[str, Any]:
+        """(its name, the ctypes function) of ``GetReal``, ``DoStep``…"""
+        raise NotImplementedError
+
+    def instantiate(self, slave: Slave) -> None:
+        raise NotImplementedError
+
+    def setup(self, slave: Slave, t0: float) -> None:
+        """Ready for start values and the initial exchange."""
+        raise NotImplementedError
+
+    def start(self, slave: Slave, t0: float) -> None:
+        """Out of initialization, ready to step."""
+        raise NotImplementedError
+
+
+class _Fmi2(_Version):
+    """FMI 2.0 co-simulation: fmpy's FMU2Slave, C names ``fmi2…``."""
+
+    ctypes: ClassVar[dict[str, Any]] = _CTYPES
+    fmpy_class: ClassVar[Any] = FMU2Slave
+
+    @staticmethod
+    def callbacks(on_log: Callable[..., None]) -> Any:
+        """The callback struct the FMU is instantiated with: the log only."""
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(on_log)
+        return callbacks
+
+    def label(self, method: str) -> str:
         return f"fmi2{method[0].upper()}{method[1:]}"
 
     def c_function(self, function: str) -> tuple[str, Any]:
-        """(its name, the ctypes function fmpy typed at load) of ``GetReal``, ``DoStep``…"""
+        """The ctypes function fmpy typed at load."""
         return f"fmi2{function}", getattr(self.fmu.dll, f"fmi2{function}")
 
     def instantiate(self, slave: Slave) -> None:
@@ -207,11 +245,12 @@ class _Fmi2:
         slave.call("exitInitializationMode", t0)
 
 
-class _Fmi1:
+class _Fmi1(_Version):
     """FMI 1.0 co-simulation: fmpy's FMU1Slave, C names ``<modelIdentifier>_fmi…``, Booleans
     one byte, and no initialization mode (:meth:`start` is ``fmiInitializeSlave``)."""
 
     ctypes: ClassVar[dict[str, Any]] = {**_CTYPES, "Boolean": c_char}  # fmiBoolean is a char
+    fmpy_class: ClassVar[Any] = FMU1Slave
     _NAMES: ClassVar[dict[str, str]] = {
         "instantiate": "fmiInstantiateSlave",
         "initialize": "fmiInitializeSlave",
@@ -220,18 +259,18 @@ class _Fmi1:
     }
 
     def __init__(self, model: Any, unzip: str, name: str, on_log: Callable[..., None]) -> None:
+        super().__init__(model, unzip, name, on_log)
         self._prefix = f"{model.coSimulation.modelIdentifier}_fmi"
-        self.fmu = FMU1Slave(
-            guid=model.guid,
-            unzipDirectory=unzip,
-            modelIdentifier=model.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self._callbacks = fmi1CallbackFunctions()
-        self._callbacks.logger = fmi1CallbackLoggerTYPE(on_log)
-        self._callbacks.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
-        self._callbacks.stepFinished = None
+
+    @staticmethod
+    def callbacks(on_log: Callable[..., None]) -> Any:
+        """The log, and the memory functions an FMI 1.0 FMU allocates with."""
+        callbacks = fmi1CallbackFunctions()
+        callbacks.logger = fmi1CallbackLoggerTYPE(on_log)
+        callbacks.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
+        callbacks.stepFinished = None
+        return callbacks
 
     def label(self, method: str) -> str:
         return self._NAMES.get(method, f"fmi{method[0].upper()}{method[1:]}")
@@ -270,8 +309,8 @@ class Slave:
         self.log_lines: deque[str] = deque(maxlen=200)
         self._logger = logging.getLogger(f"orchestrator.fmu.{name}")
         self._unzip = unzip_dir or _unzipped(Path(simulator.source))
-        version = _Fmi1 if self.model.fmiVersion == "1.0" else _Fmi2
-        self._api: _Fmi1 | _Fmi2 = version(self.model, self._unzip, name, self._on_log)
+        version: type[_Version] = _Fmi1 if self.model.fmiVersion == "1.0" else _Fmi2
+        self._api = version(self.model, self._unzip, name, self._on_log)
         self._fmu = self._api.fmu
         self.instantiated = False
 
