@@ -509,6 +509,7 @@ class Execution:
         self.k = 0
         self.timing = timing
         self._ns = (round(self.t0 * 1e9), round(step * 1e9)) if timing == "libcosim" else None
+        self._sizes = {name: n * step for name, n in self.ratio.items()}  # n·h, made once
 
     def time(self, k: int) -> float:
         """t0 + k·h (with libcosim's timing, computed in whole nanoseconds)."""
@@ -520,7 +521,7 @@ class Execution:
         """The step ``name`` takes from t_k: n·h, or t_{k+n} − t_k with libcosim's timing."""
         if self._ns is not None:
             return self.time(k + self.ratio[name]) - self.time(k)
-        return self.ratio[name] * self.step
+        return self._sizes[name]
 
     def add_observer(self, observer: Callable[[Execution, int, float], None]) -> None:
         """``observer(execution, k, t)`` is called after initialization and every macro step.
@@ -714,18 +715,19 @@ class Execution:
         """One macro step from t_k to t_{k+1}."""
         self._apply_events()
         k = self.k
-        t, size = self.time(k), self.step_size
+        t = self.time(k)
         due = [n for n in self.order if k % self.ratio[n] == 0]
+        size = self._sizes if self._ns is None else {n: self.step_size(k, n) for n in due}
         if self.algorithm == "gauss-seidel":
             for name in due:
                 self._feed(name)
-                self._steppers[name](t, size(k, name))
+                self._steppers[name](t, size[name])
                 self._outputs(name)
         else:
             for name in due:
                 self._feed(name)
             for name in due:
-                self._steppers[name](t, size(k, name))
+                self._steppers[name](t, size[name])
             for name in due if self._ns is None else self._ending(k):
                 self._outputs(name)
         self.k += 1
