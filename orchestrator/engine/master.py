@@ -5,7 +5,8 @@ steps and transfers (Gauss–Seidel in loop order, or Jacobi like libcosim's fix
 algorithm), the *execution* is the run (:class:`Execution`), *observers* see every macro step
 (a recorder) and *manipulators* change variables at set times (scenario events).
 
-Time is t0 + k·h for the integer macro-step counter k, never accumulated. A slave whose step is
+Time is t0 + k·h for the integer macro-step counter k, never accumulated (or, with
+``timing="libcosim"``, computed in whole nanoseconds as libcosim does). A slave whose step is
 n·h (n an integer) steps every n-th macro step. Value references are resolved once; every
 transfer is one grouped get/set call per FMU and type.
 
