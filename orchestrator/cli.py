@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -479,6 +480,10 @@ def _pair(values: list[str] | None, option: str) -> tuple[str, str] | None:
     return values[0], values[1]
 
 
+def _osp_warning(message: Warning | str, *args: Any, **kwargs: Any) -> None:
+    print(f"osp: warning: {message}", file=sys.stderr)
+
+
 def _cmd_osp(args: argparse.Namespace) -> int:
     from .engine.libcosim import run_libcosim  # noqa: PLC0415 - libcosim only here
     from .engine.osp_case import OspCaseError  # noqa: PLC0415
@@ -493,7 +498,9 @@ def _cmd_osp(args: argparse.Namespace) -> int:
         track, reference = OSP_DP_SHIP_TRACK  # is recorded when nothing is named)
     try:
         engine = run_master if args.engine == "master" else run_libcosim
-        run = engine(args.system, args.duration, args.scenario, record or None)
+        with warnings.catch_warnings():  # one line each, as they come (a model description
+            warnings.showwarning = _osp_warning  # read without fmpy's validation)
+            run = engine(args.system, args.duration, args.scenario, record or None)
     except OspCaseError as err:
         print(f"osp: {err}", file=sys.stderr)
         return 1

@@ -94,7 +94,10 @@ def test_the_master_equals_libcosim_on_osp_dp_ship(tmp_path: Path) -> None:
     moved = master[master["time"] >= 30.0]["Reference Generator.x_ref"]
     assert moved.min() > 0.1  # the events acted
     # DPController.fmu repeats variable names: read without fmpy's validation, and said so
-    assert "DPController.fmu: fmpy's validation of its modelDescription.xml failed" in err
+    assert (
+        "osp: warning: DPController.fmu: fmpy's validation of its modelDescription.xml failed"
+        in (err)
+    )
     assert 'The variable name "iex"' in err
 
 
