@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import datetime
+import json
 import logging
 import os
 import shutil
@@ -470,6 +471,12 @@ OSP_DP_SHIP_TRACK = (
 )
 """The track ``osp`` plots when the case has these variables (OSP's dp-ship demo: NED north,
 east) and neither ``--track`` nor ``--reference`` is given."""
+OSP_DP_SHIP_HEADING = ("Ship.q[3]", "Reference Generator.psi_ref")
+"""The headings (vessel, reference) of the figures when the case has them and ``--heading`` is
+not given."""
+OSP_DP_SHIP_LOADS = ("Thrust Allocation.F1c", "Thrust Allocation.F2c", "Thrust Allocation.F3c")
+"""The thruster commands of the energy when the case has them and ``--energy`` is not given
+(ThMPC's two stern azimuths and the bow tunnel thruster)."""
 
 
 def _pair(values: list[str] | None, option: str) -> tuple[str, str] | None:
@@ -489,13 +496,17 @@ def _cmd_osp(args: argparse.Namespace) -> int:
     from .engine.osp_case import OspCaseError  # noqa: PLC0415
     from .engine.osp_master import run_master  # noqa: PLC0415
     from .study.osp_plots import plot_osp_track  # noqa: PLC0415 - matplotlib only when drawing
+    from .study.track_metrics import track_metrics  # noqa: PLC0415
 
     track, reference = _pair(args.track, "--track"), _pair(args.reference, "--reference")
+    heading = _pair(args.heading, "--heading")
     record = list(args.record or [])
-    for pair in (track, reference):  # what is plotted is recorded
-        record += [v for v in (pair or ()) if v not in record]
+    for names in (track, reference, heading, args.energy):  # what is plotted is recorded
+        record += [v for v in (names or ()) if v not in record]
     if track is None and reference is None:  # plotted if the case has them (every output
         track, reference = OSP_DP_SHIP_TRACK  # is recorded when nothing is named)
+    heading = heading or OSP_DP_SHIP_HEADING
+    loads = tuple(args.energy or OSP_DP_SHIP_LOADS)
     try:
         engine = run_master if args.engine == "master" else run_libcosim
         with warnings.catch_warnings():  # one line each, as they come (a model description
@@ -515,7 +526,22 @@ def _cmd_osp(args: argparse.Namespace) -> int:
             f", {Path(args.scenario).name}" if args.scenario else ""
         )
         written.append(plot_osp_track(run.signals, track, out / "track.png", reference, title))
+    figures = None
+    if track is not None and reference is not None and set(track + reference) <= have:
+        figures = track_metrics(
+            run.signals,
+            track,
+            reference,
+            heading if set(heading) <= have else None,
+            loads if set(loads) <= have else (),
+            args.settle,
+        )
+        summary = out / "summary.json"
+        summary.write_text(json.dumps(figures.as_dict(), indent=2) + "\n")
+        written.append(summary)
     if not args.quiet:
+        for line in figures.lines() if figures is not None else ():
+            print(line)
         for note in run.notes:
             print(f"note: {note}")
         print(
@@ -709,6 +735,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--track", nargs=2, metavar=("NORTH", "EAST"), help="position variables")
     p.add_argument(
         "--reference", nargs=2, metavar=("NORTH", "EAST"), help="reference position variables"
+    )
+    p.add_argument(
+        "--heading", nargs=2, metavar=("VESSEL", "REFERENCE"),
+        help="heading variables [rad] of the figures (default: dp-ship's, when present)",
+    )  # fmt: skip
+    p.add_argument(
+        "--energy", nargs="+", metavar="SIMULATOR.VARIABLE",
+        help="thrust variables [N] of the energy, the integral of their sum of squares "
+        "(default: dp-ship's ThMPC commands F1c, F2c, F3c, when present)",
+    )  # fmt: skip
+    p.add_argument(
+        "--settle", type=float, metavar="S", help="also the largest distance after S seconds"
     )
     p.add_argument(
         "--engine",

@@ -12,6 +12,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -63,6 +64,15 @@ def test_a_case_runs_in_libcosim_with_its_scenario(tmp_path: Path) -> None:
     assert x_ref.iloc[-1] > 0.2  # the generator ramps toward 2 m (0.44 m at 30 s measured)
     assert {"Ship.q[1]", "Ship.q[2]", "Thrust Allocation.Fxg"} <= set(signals.columns)
     assert (tmp_path / "run" / "track.png").stat().st_size > 10_000
+    # the figures, printed and in summary.json, are those of the recorded signals
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    gap = np.hypot(signals["Ship.q[1]"] - x_ref,
+                   signals["Ship.q[2]"] - signals["Reference Generator.y_ref"])  # fmt: skip
+    assert summary["max_distance"] == pytest.approx(gap.max(), rel=1e-12)
+    assert summary["loads"] == [f"Thrust Allocation.F{i}c" for i in (1, 2, 3)]
+    assert summary["thrust_energy"] > 0.0
+    assert f"distance to the reference: max {gap.max():.2f} m" in out
+    assert "heading error: max" in out
 
 
 @pytest.mark.parametrize(
