@@ -46,8 +46,9 @@ def _folder(tmp_path: Path, fmu_dir: Path, system: str) -> Path:
 
 
 def test_our_controller_holds_osp_vessel_within_1_m(fmu_dir: Path, tmp_path: Path) -> None:
-    """Measured: 0.23 m at most from 200 s to 300 s, the heading within 0.01°; in the first
-    200 s the vessel drifts up to 1.9 m off while the EKF's bias estimate builds up."""
+    """Measured (the example's vessel model and gains): 0.22 m at most from 200 s to 300 s, the
+    heading within 0.01°; in the first 200 s the vessel drifts up to 1.8 m off while the EKF's
+    bias estimate builds up."""
     system = _folder(tmp_path, fmu_dir, "OspSystemStructure.xml")
     proc = run_cli(fmu_dir, "osp", str(system), "--duration", "300", "--out",
                    str(tmp_path / "run"), timeout=900)  # fmt: skip
