@@ -4,7 +4,7 @@ libcosim through libcosimpy, recording chosen variables at every macro step.
 libcosim 0.11 refuses a system file without ``<Algorithm>fixedStep</Algorithm>``, which many
 published cases lack (OSP's own dp-ship demo among them): :func:`run_libcosim` then runs a copy
 with the element added after ``<BaseStepSize>``, in a temporary folder beside links to the
-case's files, and says so in :attr:`LibcosimRun.notes`; the case's own file is never changed.
+case's files, and says so in :attr:`~.osp_case.OspRun.notes`; the case's own file is never changed.
 
 Knows nothing of what the FMUs compute: variables are named ``<simulator>.<variable>``, as in
 the system file and the FMUs' model descriptions (FMI 1.0 or 2.0: libcosim reads both).
@@ -26,7 +26,7 @@ from .osp_case import OspCaseError, OspRun, read_case, resolve_records
 from .osp_scenario import read_scenario, run_duration, scenario_problems
 from .system import OSP_NS
 
-__all__ = ["NS_PER_S", "LibcosimError", "LibcosimRun", "run_libcosim"]
+__all__ = ["NS_PER_S", "LibcosimError", "run_libcosim"]
 
 NS_PER_S = 1_000_000_000
 _Q = f"{{{OSP_NS}}}"
@@ -34,10 +34,6 @@ _Q = f"{{{OSP_NS}}}"
 
 class LibcosimError(OspCaseError):
     """The case cannot be run in libcosim as asked (libcosim missing, or refusing the case)."""
-
-
-LibcosimRun = OspRun
-"""A finished libcosim run (the :class:`~orchestrator.engine.osp_case.OspRun` of both engines)."""
 
 
 def _with_fixed_step(system: Path, root: Any, work: Path) -> Path:
@@ -61,7 +57,7 @@ def run_libcosim(
     duration: float | None = None,
     scenario: Path | str | None = None,
     record: Sequence[str] | None = None,
-) -> LibcosimRun:
+) -> OspRun:
     """Run the case for ``duration`` seconds (default: the scenario's ``end``).
 
     ``record`` names ``<simulator>.<variable>`` (default: every output of every simulator);
