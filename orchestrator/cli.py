@@ -727,7 +727,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("system", type=Path, help="the case's OspSystemStructure.xml")
     p.add_argument("--scenario", type=Path, help="an OSP scenario JSON (libcosim's format)")
     p.add_argument("--duration", type=float, help="[s] (default: the scenario's end)")
-    p.add_argument("--out", type=Path, help="folder of signals.csv and track.png")
+    p.add_argument("--out", type=Path, help="folder of signals.csv, track.png and summary.json")
     p.add_argument(
         "--record", nargs="+", metavar="SIMULATOR.VARIABLE",
         help="Reals to record besides the track's (default: every Real output)",
